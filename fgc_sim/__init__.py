@@ -1,0 +1,16 @@
+"""fgc-sim: a simulated benchmark for 6-DoF parallel-jaw grasp detection.
+
+Importing the package picks a headless OpenGL back end when no display exists
+(``MUJOCO_GL=egl``; Mesa's software EGL works without a GPU) so that off-screen
+rendering works out of the box on servers and CI.
+"""
+
+from __future__ import annotations
+
+import os
+
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+__version__ = "0.1.0"

@@ -1,0 +1,137 @@
+"""CoACD convex decomposition, cached on disk by mesh content and parameters.
+
+MuJoCo collides meshes through their convex hulls, so a concave object (banana, figurine,
+mug) must be a union of convex parts. CoACD is slow (seconds to minutes per object) and
+only deterministic for a pinned version and seed, so results are cached as ``.npz``
+entries keyed by the mesh bytes, the parameters and ``DECOMPOSITION_VERSION``. Nearly
+convex meshes skip CoACD and keep their single hull (fewer contacts, faster physics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from fgc_sim.cache import cache_path, content_hash, load_npz, save_npz_atomic
+
+DECOMPOSITION_VERSION = 1
+
+
+@dataclass(frozen=True)
+class DecompositionParams:
+    """CoACD settings (see ``coacd.run_coacd``) plus our convexity shortcut."""
+
+    threshold: float = 0.05  # concavity tolerance: 0.05 keeps bottle necks and animal legs apart
+    max_convex_hull: int = 24  # bounds the contact count per object (physics speed)
+    preprocess_resolution: int = 50
+    mcts_iterations: int = 100
+    max_ch_vertex: int = 64  # decimated hulls: MuJoCo collision cost grows with vertex count
+    seed: int = 0
+    convex_ratio: float = 0.97  # volume / hull volume above which the hull itself is used
+
+
+@dataclass(frozen=True)
+class ConvexParts:
+    """Convex pieces of an object, in the object frame."""
+
+    vertices: list[np.ndarray]
+    faces: list[np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.vertices)
+
+    def meshes(self) -> list[trimesh.Trimesh]:
+        return [trimesh.Trimesh(v, f, process=False) for v, f in zip(self.vertices, self.faces)]
+
+
+def decomposition_key(mesh: trimesh.Trimesh, params: DecompositionParams) -> str:
+    return content_hash(np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64),
+                        asdict(params), f"coacd-v{DECOMPOSITION_VERSION}")
+
+
+def _pack(parts: ConvexParts) -> dict[str, np.ndarray]:
+    return {
+        "vertices": np.concatenate(parts.vertices).astype(np.float64),
+        "faces": np.concatenate(parts.faces).astype(np.int32),
+        "vertex_counts": np.array([len(v) for v in parts.vertices], np.int64),
+        "face_counts": np.array([len(f) for f in parts.faces], np.int64),
+    }
+
+
+def _unpack(data: dict[str, np.ndarray]) -> ConvexParts:
+    v_split = np.cumsum(data["vertex_counts"])[:-1]
+    f_split = np.cumsum(data["face_counts"])[:-1]
+    return ConvexParts(list(np.split(data["vertices"], v_split)), list(np.split(data["faces"], f_split)))
+
+
+def _run_coacd(mesh: trimesh.Trimesh, params: DecompositionParams) -> ConvexParts:
+    import coacd
+
+    coacd.set_log_level("error")
+    cmesh = coacd.Mesh(np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32))
+    result = coacd.run_coacd(
+        cmesh,
+        threshold=params.threshold,
+        max_convex_hull=params.max_convex_hull,
+        preprocess_mode="auto",  # remeshes non-manifold scans into a manifold first
+        preprocess_resolution=params.preprocess_resolution,
+        mcts_iterations=params.mcts_iterations,
+        decimate=True,
+        max_ch_vertex=params.max_ch_vertex,
+        seed=params.seed,
+    )
+    verts, faces = [], []
+    for v, f in result:
+        hull = trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True).convex_hull
+        verts.append(np.asarray(hull.vertices))
+        faces.append(np.asarray(hull.faces))
+    return ConvexParts(verts, faces)
+
+
+def convex_decomposition(mesh: trimesh.Trimesh, params: DecompositionParams = DecompositionParams(),
+                         search_dirs: tuple[Path, ...] = ()) -> tuple[ConvexParts, str]:
+    """Return the mesh's convex parts and their cache key.
+
+    Looks in ``search_dirs`` (committed, generated assets) first, then the user cache,
+    and only then runs CoACD; a fresh result is written atomically to the cache.
+    """
+    key = decomposition_key(mesh, params)
+    for folder in search_dirs:
+        data = load_npz(Path(folder) / f"{key}.npz")
+        if data is not None:
+            return _unpack(data), key
+    entry = cache_path("coacd", key)
+    data = load_npz(entry)
+    if data is not None:
+        return _unpack(data), key
+    hull = mesh.convex_hull
+    if mesh.is_watertight and hull.volume > 0 and mesh.volume / hull.volume >= params.convex_ratio:
+        parts = ConvexParts([np.asarray(hull.vertices)], [np.asarray(hull.faces)])
+        if len(hull.vertices) > 4 * params.max_ch_vertex:
+            simplified = trimesh.Trimesh(hull.vertices[_farthest_subset(hull.vertices, 4 * params.max_ch_vertex)]).convex_hull
+            parts = ConvexParts([np.asarray(simplified.vertices)], [np.asarray(simplified.faces)])
+    else:
+        parts = _run_coacd(mesh, params)
+    if len(parts) == 0:
+        raise ValueError("CoACD returned no convex parts")
+    save_npz_atomic(entry, **_pack(parts))
+    return parts, key
+
+
+def _farthest_subset(points: np.ndarray, count: int) -> np.ndarray:
+    """Indices of a farthest-point subset: keeps a hull's silhouette when thinning its vertices."""
+    chosen = [0]
+    dist = np.linalg.norm(points - points[0], axis=1)
+    for _ in range(count - 1):
+        nxt = int(np.argmax(dist))
+        chosen.append(nxt)
+        dist = np.minimum(dist, np.linalg.norm(points - points[nxt], axis=1))
+    return np.asarray(chosen)
+
+
+def save_parts(path: Path, parts: ConvexParts) -> None:
+    """Write parts in the cache format (used to commit generated assets)."""
+    save_npz_atomic(path, **_pack(parts))
