@@ -26,6 +26,9 @@ CAMERA_NAME = "depth_camera"
 OBJECT_FRICTION = (0.8, 0.02, 0.0001)
 OBJECT_SOLREF = (0.004, 1.0)
 OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+#: Table contacts add rolling resistance (condim 6, 1 mm): without it a can or an apple
+#: knocked over keeps rolling forever on the frictionless-in-rolling soft-contact model.
+TABLE_FRICTION = (0.8, 0.02, 0.001)
 #: Where removed objects are parked: far below the table, out of every camera's view.
 PARKING_Z = -5.0
 
@@ -73,7 +76,9 @@ class Scene:
         """Put the arm at ``arm_qpos`` (default home), gripper open, controls matching, at rest."""
         q = np.asarray(robot.HOME_QPOS if arm_qpos is None else arm_qpos, float)
         self.data.qpos[self.arm_qpos_adr] = q
-        robot.set_gripper_open(self.model, self.data)
+        for joint in robot.FINGER_JOINTS:  # open: each finger at half the stroke
+            self.data.qpos[self.model.joint(joint).qposadr[0]] = robot.MAX_WIDTH / 2
+        self.data.ctrl[self.model.actuator(robot.GRIPPER_ACTUATOR).id] = robot.MAX_WIDTH
         for name, value in zip(robot.ARM_JOINTS, q):
             self.data.ctrl[self.model.actuator(name).id] = value
         self.data.qvel[:] = 0.0
@@ -173,8 +178,7 @@ def build_spec(config: SceneConfig, assets: Sequence[ObjectAsset]) -> mujoco.MjS
     for key in list(spec.keys):  # robot keyframes do not cover the objects' free joints
         spec.delete(key)
     spec.modelname = f"fgc_sim_{config.name}"
-    for name, value in robot.PHYSICS_OPTIONS.items():  # options live on the top-level spec
-        setattr(spec.option, name, value)
+    robot.apply_physics_options(spec)  # options live on the top-level spec
     spec.stat.extent = 1.0  # fixes the renderer's near/far scaling independently of the objects
     spec.stat.center = [0.2, 0.0, 0.2]
     spec.visual.map.znear = config.camera.znear
@@ -198,7 +202,7 @@ def _add_table(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     spec.worldbody.add_geom(
         name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[t.size[0] / 2, t.size[1] / 2, t.thickness / 2],
         pos=[t.center[0], t.center[1], -t.thickness / 2], rgba=[0.55, 0.45, 0.35, 1.0],
-        friction=[0.8, 0.02, 0.0001], solref=list(OBJECT_SOLREF), solimp=list(OBJECT_SOLIMP), condim=4)
+        friction=list(TABLE_FRICTION), solref=list(OBJECT_SOLREF), solimp=list(OBJECT_SOLIMP), condim=6)
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -0.75],
                             rgba=[0.3, 0.3, 0.32, 1.0])
 

@@ -1,0 +1,26 @@
+"""Shared test set-up: a private cache per test session and paths to optional data."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+
+# Hermetic caches: tests must not depend on (or pollute) the user's ~/.cache/fgc-sim.
+# FGC_SIM_TEST_CACHE keeps one between runs (handy for the slow YCB tests).
+os.environ["FGC_SIM_CACHE"] = os.environ.get("FGC_SIM_TEST_CACHE") or tempfile.mkdtemp(prefix="fgc-sim-test-cache-")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+YCB_SAMPLE = PROJECT_ROOT.parent / "shared" / "data" / "ycb_sample"
+YCB_OBJECTS = ("004_sugar_box", "006_mustard_bottle", "025_mug")
+
+
+@pytest.fixture(scope="session")
+def ycb_sample() -> Path:
+    """The three real YCB scans; tests using them skip where the folder is absent (fresh clones)."""
+    if not YCB_SAMPLE.is_dir():
+        pytest.skip(f"YCB sample meshes not found at {YCB_SAMPLE}")
+    return YCB_SAMPLE
