@@ -47,24 +47,47 @@ class DepthNoise:
         return np.where(valid, out, 0.0).astype(np.float32)
 
 
+def pixel_rays(height: int, width: int, intrinsics: np.ndarray) -> np.ndarray:
+    """(H*W, 3) float32 camera-frame rays with unit z: a pixel's point is ``ray * depth``.
+
+    OpenCV convention: pixel (u, v) centres sit at integer coordinates.
+    """
+    fx, fy, cx, cy = intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2], intrinsics[1, 2]
+    u, v = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
+    rays = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)], axis=-1)
+    return rays.reshape(-1, 3).astype(np.float32)
+
+
+def world_rays(rays: np.ndarray, extrinsics: np.ndarray) -> np.ndarray:
+    """Camera-frame rays rotated into the world frame (element-wise, avoiding a slow tiny GEMM)."""
+    r = extrinsics[:3, :3]
+    out = np.empty_like(rays)
+    for i in range(3):
+        out[:, i] = rays[:, 0] * r[i, 0] + rays[:, 1] * r[i, 1] + rays[:, 2] * r[i, 2]
+    return out
+
+
 def depth_to_points(depth: np.ndarray, intrinsics: np.ndarray) -> np.ndarray:
     """Back-project an (H, W) metric depth image to (H*W, 3) camera-frame points (OpenCV axes).
 
     Pixels with depth <= 0 give (0, 0, 0); callers keep the validity mask ``depth > 0``.
     """
-    h, w = depth.shape
-    fx, fy, cx, cy = intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2], intrinsics[1, 2]
-    u = np.arange(w, dtype=np.float32)
-    v = np.arange(h, dtype=np.float32)
-    z = depth.astype(np.float32)
-    x = (u[None, :] - cx) / fx * z  # OpenCV: pixel (u, v) centres at integer coordinates
-    y = (v[:, None] - cy) / fy * z
-    return np.stack([x, y, z], axis=-1).reshape(-1, 3)
+    return pixel_rays(*depth.shape, intrinsics) * depth.reshape(-1, 1).astype(np.float32)
 
 
 def transform_points(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Apply a 4x4 pose to (N, 3) points."""
     return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _scale_rays(rays: np.ndarray, depth: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """``origin + ray * depth`` for the valid pixels. Multiplying every pixel and dropping the
+    invalid ones afterwards (only when there are any) is ~4x faster than masking first."""
+    flat = depth.reshape(-1)
+    points = rays * flat[:, None]
+    points += origin.astype(np.float32)
+    valid = flat > 0
+    return points if valid.all() else points[valid]
 
 
 @dataclass
@@ -76,18 +99,31 @@ class Frame:
     extrinsics: np.ndarray  # (4, 4) camera-to-world, OpenCV axes
     segmentation: np.ndarray | None = None  # (H, W) int32 geom id, -1 for background
     rgb: np.ndarray | None = None  # (H, W, 3) uint8
+    rays: np.ndarray | None = None  # (H*W, 3) camera-frame rays shared by every frame of one camera
+    rays_world: np.ndarray | None = None  # the same rays rotated into the world frame
 
     @property
     def valid(self) -> np.ndarray:
         return self.depth.reshape(-1) > 0
 
+    def _rays(self) -> np.ndarray:
+        if self.rays is None:
+            self.rays = pixel_rays(*self.depth.shape, self.intrinsics)
+        return self.rays
+
     def points_camera(self) -> np.ndarray:
-        """(N_valid, 3) points in the camera frame."""
-        return depth_to_points(self.depth, self.intrinsics)[self.valid]
+        """(N_valid, 3) float32 points in the camera frame."""
+        return _scale_rays(self._rays(), self.depth, np.zeros(3))
 
     def points_world(self) -> np.ndarray:
-        """(N_valid, 3) points in the world frame."""
-        return transform_points(self.points_camera(), self.extrinsics)
+        """(N_valid, 3) float32 points in the world frame.
+
+        Uses rays pre-rotated into the world frame: one multiply-add per point instead of
+        a per-frame (N, 3) x (3, 3) product, which is the slow part of back-projection.
+        """
+        if self.rays_world is None:
+            self.rays_world = world_rays(self._rays(), self.extrinsics)
+        return _scale_rays(self.rays_world, self.depth, self.extrinsics[:3, 3])
 
 
 class DepthCamera:
@@ -104,12 +140,20 @@ class DepthCamera:
         self.camera = camera
         self.config = config
         self.noise = noise
-        self._renderer = mujoco.Renderer(model, height=config.height, width=config.width)
+        try:
+            self._renderer = mujoco.Renderer(model, height=config.height, width=config.width)
+        except Exception as exc:  # no GL context: usually mujoco was imported before fgc_sim
+            raise RuntimeError(
+                f"could not create an off-screen renderer ({exc}). On a machine without a display set "
+                "MUJOCO_GL=egl before anything imports mujoco (importing fgc_sim first does this)."
+            ) from exc
         self._option = mujoco.MjvOption()
         for g in hide_groups:
             self._option.geomgroup[g] = 0
         self._extrinsics = config.extrinsics()
         self._intrinsics = config.intrinsics
+        self._rays = pixel_rays(config.height, config.width, self._intrinsics)
+        self._rays_world = world_rays(self._rays, self._extrinsics)
 
     def __enter__(self) -> "DepthCamera":
         return self
@@ -161,4 +205,4 @@ class DepthCamera:
         depth = self.render_depth(data, rng)
         seg = self.render_segmentation(data) if segmentation else None
         color = self.render_rgb(data) if rgb else None
-        return Frame(depth, self._intrinsics.copy(), self._extrinsics.copy(), seg, color)
+        return Frame(depth, self._intrinsics.copy(), self._extrinsics.copy(), seg, color, self._rays, self._rays_world)

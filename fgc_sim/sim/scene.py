@@ -132,6 +132,10 @@ class Scene:
             self.park_object(obj)
         mujoco.mj_forward(self.model, self.data)
 
+    def step(self, nstep: int = 1) -> None:
+        """Advance the physics ``nstep`` steps (one call into MuJoCo, no Python loop)."""
+        mujoco.mj_step(self.model, self.data, nstep=nstep)
+
     def settle(self, max_time: float | None = None) -> float:
         """Step with the robot holding still until every active object is slower than the threshold."""
         ws = self.config.workspace
@@ -140,7 +144,7 @@ class Scene:
         t0 = self.data.time
         active = self.active_objects()
         while self.data.time - t0 < max_time:
-            mujoco.mj_step(self.model, self.data, nstep=steps_per_check)
+            self.step(steps_per_check)
             if self.data.time - t0 > 0.3 and all(self.object_speed(o) < ws.settle_speed for o in active):
                 break
         return self.data.time - t0
