@@ -1,0 +1,299 @@
+"""Executes one grasp row with the whole UR3 arm: Mink IK, joint-space motion, RG2 force close.
+
+Sequence (VGN / graspnet real-robot practice, on position-controlled joints):
+
+1. parse and validate the row (``invalid_grasp``);
+2. IK on a robot-only model for pre-grasp (``standoff`` back along the approach), every
+   centimetre of the straight approach, and the lift (``unreachable``);
+3. move to the pre-grasp in joint space at a fraction of the UR3 speed limits, open the
+   RG2 to the grasp width plus a margin, approach in a straight line
+   (``collision_before_close`` when the arm or the gripper hits something);
+4. close with the RG2's force limit, lift straight up, hold (``empty_close``, ``slipped``);
+5. clutter only: carry over the storage box, release (``dropped_in_transit``, ``missed_box``).
+
+MuJoCo decides every outcome; nothing is checked kinematically except IK reachability.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from fgc_sim.control.contacts import RobotContacts
+from fgc_sim.control.ik import solve_ik
+from fgc_sim.control.outcome import Outcome, Reason
+from fgc_sim.grasp.grasp_row import Grasp, InvalidGraspError, parse_row
+from fgc_sim.sim import robot
+from fgc_sim.sim.scene import Scene
+
+#: Arm pose for taking pictures: the arm swung behind its base, out of the camera's view.
+OBSERVE_QPOS: tuple[float, ...] = (np.pi, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
+#: Where the arm starts every attempt's motion: the TCP 0.25 m above the workspace centre.
+READY_QPOS: tuple[float, ...] = robot.HOME_QPOS
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """Motion parameters; defaults follow the RG2 datasheet and VGN's benchmark."""
+
+    standoff: float = 0.10  # pre-grasp distance back along the approach axis (m)
+    approach_speed: float = 0.08  # TCP speed on the straight approach and lift (m/s)
+    joint_speed_fraction: float = 0.4  # of the UR3 joint speed limits for free-space moves
+    open_margin: float = 0.02  # opening beyond the grasp width before approaching (m)
+    close_time: float = 1.0  # longest close (the RG2 needs 0.06-0.21 s per the datasheet)
+    lift_height: float = 0.15  # straight-up lift after closing (m)
+    success_lift: float = 0.10  # the object must rise at least this much (m)
+    hold_time: float = 1.0  # hold after the lift before judging (s)
+    shake: bool = False  # strict mode: +-5 cm shakes in x and y at 2 Hz after the hold
+    transport_clearance: float = 0.12  # TCP height above the box rim while carrying (m)
+    release_time: float = 0.8
+    control_period: int = 10  # physics steps per control tick (20 ms at dt 2 ms)
+    waypoint_spacing: float = 0.01  # IK waypoint spacing on straight-line segments (m)
+
+
+class GraspExecutor:
+    """Runs grasp attempts in one ``Scene``. Reuse it across attempts: models are built once."""
+
+    def __init__(self, scene: Scene, config: ExecutorConfig = ExecutorConfig()):
+        self.scene = scene
+        self.config = config
+        self.ik_model = robot.robot_only_model()
+        self.contacts = RobotContacts(scene)
+        m = scene.model
+        self._arm_act = np.array([m.actuator(j).id for j in robot.ARM_JOINTS])
+        self._grip_act = m.actuator(robot.GRIPPER_ACTUATOR).id
+        self._tcp = m.site(robot.TCP_SITE).id
+        self._finger_qadr = np.array([m.joint(j).qposadr[0] for j in robot.FINGER_JOINTS])
+        self._finger_dadr = np.array([m.joint(j).dofadr[0] for j in robot.FINGER_JOINTS])
+        self._vmax = np.array([robot.JOINT_VELOCITY_LIMITS[j] for j in robot.ARM_JOINTS])
+        self._pad_behind_tip = robot.FINGERTIP_OFFSET - robot.TCP_OFFSET
+        self._physics_time = 0.0
+        self._ik_time = 0.0
+        self._steps = 0
+        self.frame_callback: Callable[[], None] | None = None  # called every few ticks (video)
+
+    # -- public ----------------------------------------------------------------------------
+    def execute(self, row: np.ndarray, clutter: bool = False) -> Outcome:
+        """Attempt ``row`` (world frame) from the current state; the arm ends at ``OBSERVE_QPOS``."""
+        self._physics_time = self._ik_time = 0.0
+        self._steps = 0
+        t_start = time.perf_counter()
+        try:
+            grasp = parse_row(row)
+        except InvalidGraspError as exc:
+            return self._finish(Outcome(Reason.INVALID_GRASP, detail=str(exc)), t_start)
+        outcome = self._attempt(grasp, clutter)
+        self.scene.reset_robot(OBSERVE_QPOS)  # the return flight is above everything: not simulated
+        return self._finish(outcome, t_start)
+
+    # -- the sequence ----------------------------------------------------------------------
+    def _attempt(self, grasp: Grasp, clutter: bool) -> Outcome:
+        cfg = self.config
+        tcp_grasp = grasp.tcp_pose(self._pad_behind_tip)
+        approach = grasp.approach
+        pre = tcp_grasp.copy()
+        pre[:3, 3] -= cfg.standoff * approach
+        lift = tcp_grasp.copy()
+        lift[:3, 3] += np.array([0.0, 0.0, cfg.lift_height])
+
+        q_ready = np.asarray(READY_QPOS, float)
+        q_pre, reason = self._ik(pre, q_ready, "pre-grasp")
+        if reason:
+            return Outcome(Reason.UNREACHABLE, detail=reason)
+        approach_path, reason = self._ik_line(pre, tcp_grasp, q_pre, "approach")
+        if reason:
+            return Outcome(Reason.UNREACHABLE, detail=reason)
+        lift_path, reason = self._ik_line(tcp_grasp, lift, approach_path[-1], "lift")
+        if reason:
+            return Outcome(Reason.UNREACHABLE, detail=reason)
+
+        # Free-space moves: the arm starts at the ready pose above the workspace.
+        self.scene.reset_robot(q_ready)
+        self._set_gripper(min(robot.MAX_WIDTH, grasp.width + cfg.open_margin))
+        self._open_fingers_now(min(robot.MAX_WIDTH, grasp.width + cfg.open_margin))
+        hit = self._move_joints([q_pre], self._free_durations(q_ready, [q_pre]), guard=True)
+        if hit:
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"moving to pre-grasp: {hit}")
+        hit = self._move_joints(approach_path, self._line_durations(approach_path), guard=True)
+        if hit:
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"approaching: {hit}")
+        self._dwell(0.1)
+        err = float(np.linalg.norm(self.scene.data.site_xpos[self._tcp] - tcp_grasp[:3, 3]))
+        if err > 0.01:
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"blocked {err * 1000:.0f} mm short of the grasp")
+
+        self._close()
+        held = self.contacts.held_objects()
+        if not held:
+            left, right = self.contacts.pad_objects()
+            return Outcome(Reason.EMPTY_CLOSE, detail=f"pads touch left={sorted(left)} right={sorted(right)}")
+        target = self._pick_held(held)
+        z0 = self._object_z(target)
+        self._move_joints(lift_path, self._line_durations(lift_path), guard=False)
+        self._dwell(cfg.hold_time)
+        if cfg.shake:
+            self._shake(lift_path[-1])
+        rise = self._object_z(target) - z0
+        obj = self.scene.objects[target]
+        base = Outcome(Reason.SUCCESS, target, obj.asset.object_id, lift_height=rise)
+        if target not in self.contacts.held_objects() or rise < cfg.success_lift:
+            base.reason, base.detail = Reason.SLIPPED, f"object rose {rise * 100:.1f} cm and is {'' if target in self.contacts.held_objects() else 'not '}held"
+            return base
+        if not clutter:
+            return base
+        return self._transport(target, lift_path[-1], base)
+
+    def _transport(self, target: int, q_lift: np.ndarray, outcome: Outcome) -> Outcome:
+        cfg, box = self.config, self.scene.config.box
+        above = np.eye(4)
+        above[:3, :3] = self.scene.data.site_xmat[self._tcp].reshape(3, 3)
+        above[:3, 3] = [box.center[0], box.center[1], box.wall_height + cfg.transport_clearance]
+        q_box, reason = self._ik(above, q_lift, "storage box")
+        if reason:  # the box pose is fixed; a wrist orientation that cannot reach it is a miss
+            outcome.reason, outcome.detail = Reason.MISSED_BOX, reason
+            return outcome
+        self._move_joints([q_box], self._free_durations(q_lift, [q_box]), guard=False)
+        if target not in self.contacts.held_objects():
+            outcome.reason, outcome.detail = Reason.DROPPED_IN_TRANSIT, "lost between lift and box"
+            return outcome
+        self._set_gripper(robot.MAX_WIDTH)
+        self._dwell(cfg.release_time)
+        pos = self.scene.data.xipos[self.scene.objects[target].body_id]
+        if not box.contains(pos - np.array([0.0, 0.0, 0.0])):
+            outcome.reason, outcome.detail = Reason.MISSED_BOX, f"released at {np.round(pos, 3).tolist()}"
+        return outcome
+
+    # -- IK ----------------------------------------------------------------------------------
+    def _ik(self, pose: np.ndarray, seed: np.ndarray, what: str) -> tuple[np.ndarray, str]:
+        t0 = time.perf_counter()
+        res = solve_ik(self.ik_model, pose, seed)
+        self._ik_time += time.perf_counter() - t0
+        q = res.q[[self.ik_model.joint(j).qposadr[0] for j in robot.ARM_JOINTS]]
+        if not res.converged:
+            return q, f"no IK for {what} (error {res.pos_err * 1000:.1f} mm, {np.degrees(res.rot_err):.1f} deg)"
+        return q, ""
+
+    def _ik_line(self, start: np.ndarray, end: np.ndarray, q_start: np.ndarray, what: str) -> tuple[list[np.ndarray], str]:
+        length = float(np.linalg.norm(end[:3, 3] - start[:3, 3]))
+        n = max(2, int(np.ceil(length / self.config.waypoint_spacing)))
+        path, q = [], q_start
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            pose = end.copy()
+            pose[:3, 3] = start[:3, 3] + s * (end[:3, 3] - start[:3, 3])
+            q, reason = self._ik(pose, q, what)
+            if reason:
+                return path, reason
+            if path and np.abs(q - path[-1]).max() > 0.5:  # a wrist flip mid-line is not a straight line
+                return path, f"IK branch jump on the {what} line"
+            path.append(q)
+        return path, ""
+
+    # -- motion ------------------------------------------------------------------------------
+    def _free_durations(self, q_from: np.ndarray, targets: Sequence[np.ndarray]) -> list[float]:
+        out, prev = [], q_from
+        for q in targets:
+            # smooth-step peaks at 1.5x the mean speed: keep the peak under the fraction
+            out.append(max(0.3, 1.5 * float(np.max(np.abs(q - prev) / (self._vmax * self.config.joint_speed_fraction)))))
+            prev = q
+        return out
+
+    def _line_durations(self, path: Sequence[np.ndarray]) -> list[float]:
+        dt = self.config.waypoint_spacing / self.config.approach_speed
+        return [dt] * len(path)
+
+    def _current_arm_ctrl(self) -> np.ndarray:
+        return self.scene.data.ctrl[self._arm_act].copy()
+
+    def _move_joints(self, targets: Sequence[np.ndarray], durations: Sequence[float], guard: bool) -> str | None:
+        """Track joint targets with smooth-step interpolation (single moves) or linear segments (lines)."""
+        period = self.config.control_period
+        dt_tick = period * self.scene.model.opt.timestep
+        q_prev = self._current_arm_ctrl()
+        smooth = len(targets) == 1
+        for q_next, duration in zip(targets, durations):
+            ticks = max(1, int(np.ceil(duration / dt_tick)))
+            for k in range(1, ticks + 1):
+                s = k / ticks
+                if smooth:
+                    s = s * s * (3.0 - 2.0 * s)
+                self.scene.data.ctrl[self._arm_act] = q_prev + s * (q_next - q_prev)
+                self._step(period)
+                if guard:
+                    hit = self.contacts.robot_collision(allow_finger_object_contact=True)
+                    if hit:
+                        return hit
+            q_prev = np.asarray(q_next, float)
+        return None
+
+    def _dwell(self, seconds: float) -> None:
+        period = self.config.control_period
+        ticks = int(np.ceil(seconds / (period * self.scene.model.opt.timestep)))
+        for _ in range(ticks):
+            self._step(period)
+
+    def _set_gripper(self, width: float) -> None:
+        self.scene.data.ctrl[self._grip_act] = float(np.clip(width, 0.0, robot.MAX_WIDTH))
+
+    def _open_fingers_now(self, width: float) -> None:
+        """The RG2 opens while the arm is in free space above the scene: skip simulating it."""
+        self.scene.data.qpos[self._finger_qadr] = width / 2
+        self.scene.data.qvel[self._finger_dadr] = 0.0
+        mujoco.mj_forward(self.scene.model, self.scene.data)
+
+    def _close(self) -> None:
+        """Command full closure; the actuator's force limit sets the grip force. Stop when the fingers rest."""
+        self._set_gripper(0.0)
+        period = self.config.control_period
+        dt_tick = period * self.scene.model.opt.timestep
+        t = 0.0
+        while t < self.config.close_time:
+            self._step(period)
+            t += dt_tick
+            if t > 0.2 and np.abs(self.scene.data.qvel[self._finger_dadr]).max() < 1e-3:
+                break
+        self._dwell(0.1)
+
+    def _shake(self, q_center: np.ndarray) -> None:
+        """+-5 cm at 2 Hz along world x then y, streamed through IK, like ACRONYM's shake."""
+        center = np.eye(4)
+        center[:3, :3] = self.scene.data.site_xmat[self._tcp].reshape(3, 3)
+        center[:3, 3] = self.scene.data.site_xpos[self._tcp]
+        period = self.config.control_period
+        dt_tick = period * self.scene.model.opt.timestep
+        q = q_center
+        for axis in (0, 1):
+            for k in range(int(1.0 / dt_tick)):
+                pose = center.copy()
+                pose[axis, 3] += 0.05 * np.sin(2 * np.pi * 2.0 * k * dt_tick)
+                q, _ = self._ik(pose, q, "shake")
+                self.scene.data.ctrl[self._arm_act] = q
+                self._step(period)
+
+    def _step(self, n: int) -> None:
+        t0 = time.perf_counter()
+        self.scene.step(n)
+        self._physics_time += time.perf_counter() - t0
+        self._steps += n
+        if self.frame_callback is not None and (self._steps // n) % 3 == 0:
+            self.frame_callback()
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _pick_held(self, held: set[int]) -> int:
+        """If both pads squeeze several objects, the one nearest the TCP is 'the' grasped one."""
+        tcp = self.scene.data.site_xpos[self._tcp]
+        return min(held, key=lambda k: float(np.linalg.norm(self.scene.data.xipos[self.scene.objects[k].body_id] - tcp)))
+
+    def _object_z(self, index: int) -> float:
+        return float(self.scene.data.xipos[self.scene.objects[index].body_id][2])
+
+    def _finish(self, outcome: Outcome, t_start: float) -> Outcome:
+        outcome.physics_steps = self._steps
+        outcome.timings = {"physics": self._physics_time, "ik": self._ik_time,
+                           "execute": time.perf_counter() - t_start}
+        if outcome.object_index is not None and outcome.object_id is None:
+            outcome.object_id = self.scene.objects[outcome.object_index].asset.object_id
+        return outcome

@@ -1,0 +1,45 @@
+"""What one grasp attempt ended in: success or exactly one named failure reason."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from typing import Any
+
+
+class Reason(str, Enum):
+    """Every way an attempt ends. The string values appear in results files and tables."""
+
+    SUCCESS = "success"
+    NO_GRASP = "no_grasp"  # the policy proposed nothing
+    INVALID_GRASP = "invalid_grasp"  # the row is not a grasp (NaN, bad rotation, width out of stroke, ...)
+    UNREACHABLE = "unreachable"  # no IK solution for pre-grasp, grasp or lift
+    COLLISION_BEFORE_CLOSE = "collision_before_close"  # arm or gripper hit something on the way in
+    EMPTY_CLOSE = "empty_close"  # the fingers closed on nothing (or on one pad only)
+    SLIPPED = "slipped"  # the object left the grip during lift, hold or shake
+    DROPPED_IN_TRANSIT = "dropped_in_transit"  # clutter: lost on the way to the storage box
+    MISSED_BOX = "missed_box"  # clutter: released but did not end inside the box
+    CRASHED = "crashed"  # an exception inside the harness (recorded, the run goes on)
+
+
+@dataclass
+class Outcome:
+    """Result of one executed grasp, with the timings the benchmark reports."""
+
+    reason: Reason
+    object_index: int | None = None  # index into the scene's objects of the grasped object
+    object_id: int | None = None  # its GraspNet id (stand-in or real model)
+    lift_height: float = 0.0  # how far the grasped object rose (m)
+    detail: str = ""
+    physics_steps: int = 0
+    timings: dict[str, float] = field(default_factory=dict)  # seconds: physics, ik, ...
+
+    @property
+    def success(self) -> bool:
+        return self.reason is Reason.SUCCESS
+
+    def as_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["reason"] = self.reason.value
+        out["success"] = self.success
+        return out
