@@ -1,0 +1,87 @@
+"""Observations: the camera frame turned into a fixed-size Gymnasium ``Dict``.
+
+Keys (always present unless marked optional):
+
+- ``depth`` (H, W) float32: metric z-depth, 0 = no return;
+- ``points`` (N, 3) float32: WORLD-frame points inside the workspace crop (table
+  included, as GraspNet's workspace mask keeps it), randomly subsampled to N or padded;
+- ``points_mask`` (N,) int8: 1 for a real point, 0 for padding;
+- ``points_object_id`` (N,) int32: ground-truth GraspNet id of the object each point lies
+  on (-1 for table, robot, padding): for oracle-style or segmentation-aware policies;
+- ``intrinsics`` (3, 3) float32 K; ``extrinsics`` (4, 4) float32 camera-to-world (OpenCV axes);
+- optional ``rgb`` (H, W, 3) uint8 and ``segmentation`` (H, W) int32 (GraspNet id per pixel, -1 none).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from fgc_sim.sim.camera import Frame
+from fgc_sim.sim.scene_config import CameraConfig, WorkspaceConfig
+
+#: Paper input size: 20,000 points (FGC-GraspNet and GraspNet-baseline sample this many).
+DEFAULT_NUM_POINTS = 20000
+#: Crop around the workspace (m): objects overhanging its border stay whole.
+CROP_MARGIN = 0.05
+CROP_Z = (-0.01, 0.40)
+
+
+def observation_space(camera: CameraConfig, num_points: int, rgb: bool, segmentation: bool) -> spaces.Dict:
+    h, w = camera.height, camera.width
+    items: dict[str, spaces.Space] = {
+        "depth": spaces.Box(0.0, np.inf, (h, w), np.float32),
+        "points": spaces.Box(-np.inf, np.inf, (num_points, 3), np.float32),
+        "points_mask": spaces.Box(0, 1, (num_points,), np.int8),
+        "points_object_id": spaces.Box(-1, 10**6, (num_points,), np.int32),
+        "intrinsics": spaces.Box(-np.inf, np.inf, (3, 3), np.float32),
+        "extrinsics": spaces.Box(-np.inf, np.inf, (4, 4), np.float32),
+    }
+    if rgb:
+        items["rgb"] = spaces.Box(0, 255, (h, w, 3), np.uint8)
+    if segmentation:
+        items["segmentation"] = spaces.Box(-1, 10**6, (h, w), np.int32)
+    return spaces.Dict(items)
+
+
+def workspace_crop(points: np.ndarray, workspace: WorkspaceConfig) -> np.ndarray:
+    """Boolean mask of world points inside the workspace box (plus margin)."""
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    return ((x >= workspace.x[0] - CROP_MARGIN) & (x <= workspace.x[1] + CROP_MARGIN)
+            & (y >= workspace.y[0] - CROP_MARGIN) & (y <= workspace.y[1] + CROP_MARGIN)
+            & (z >= CROP_Z[0]) & (z <= CROP_Z[1]))
+
+
+def build_observation(frame: Frame, pixel_object_id: np.ndarray, workspace: WorkspaceConfig, num_points: int,
+                      rng: np.random.Generator, rgb: bool, segmentation: bool) -> dict[str, np.ndarray]:
+    """Assemble the observation; ``pixel_object_id`` is (H, W) GraspNet ids (-1 none)."""
+    points = frame.points_world()
+    ids = pixel_object_id.reshape(-1)[frame.valid]
+    keep = np.flatnonzero(workspace_crop(points, workspace))
+    if len(keep) > num_points:
+        keep = np.sort(rng.choice(keep, size=num_points, replace=False))
+    n = len(keep)
+    out_points = np.zeros((num_points, 3), np.float32)
+    out_points[:n] = points[keep]
+    mask = np.zeros(num_points, np.int8)
+    mask[:n] = 1
+    out_ids = np.full(num_points, -1, np.int32)
+    out_ids[:n] = ids[keep]
+    obs = {
+        "depth": frame.depth.astype(np.float32),
+        "points": out_points,
+        "points_mask": mask,
+        "points_object_id": out_ids,
+        "intrinsics": frame.intrinsics.astype(np.float32),
+        "extrinsics": frame.extrinsics.astype(np.float32),
+    }
+    if rgb:
+        obs["rgb"] = frame.rgb
+    if segmentation:
+        obs["segmentation"] = pixel_object_id.astype(np.int32)
+    return obs
+
+
+def valid_points(obs: dict[str, np.ndarray]) -> np.ndarray:
+    """The real (unpadded) world points of an observation."""
+    return obs["points"][obs["points_mask"].astype(bool)]

@@ -1,0 +1,79 @@
+"""Find policies by name: built-ins, ``fgc_sim.policies`` entry points, or ``module:Class``.
+
+Third-party packages add a policy without editing fgc-sim by declaring an entry point::
+
+    [project.entry-points."fgc_sim.policies"]
+    my-policy = "mypkg.policy:MyPolicy"
+
+and ``fgc-sim-eval --policy my-policy`` (or ``--policy mypkg.policy:MyPolicy``) loads it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from importlib.metadata import entry_points
+from typing import Any
+
+ENTRY_POINT_GROUP = "fgc_sim.policies"
+
+#: Built-in policies: name -> "module:attribute" (imported only when used).
+BUILTIN: dict[str, str] = {
+    "antipodal-heuristic": "fgc_sim.policies.heuristic:AntipodalHeuristicPolicy",
+    "oracle": "fgc_sim.policies.oracle:OraclePolicy",
+    "random": "fgc_sim.policies.random_policy:RandomPolicy",
+}
+
+_registered: dict[str, Callable[..., Any]] = {}
+
+
+def register(name: str, factory: Callable[..., Any]) -> None:
+    """Register a policy factory under ``name`` at run time (tests, notebooks)."""
+    _registered[name] = factory
+
+
+def _import(target: str) -> Callable[..., Any]:
+    module_name, _, attr = target.partition(":")
+    if not attr:
+        raise ValueError(f"policy {target!r}: expected 'module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ImportError(f"policy {target!r}: cannot import {module_name}: {exc}") from exc
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise ImportError(f"policy {target!r}: {module_name} has no attribute {attr!r}") from None
+
+
+def _entry_points() -> dict[str, Any]:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available() -> list[str]:
+    """Every policy name ``load`` accepts (besides ``module:Class``)."""
+    return sorted(set(BUILTIN) | set(_registered) | set(_entry_points()))
+
+
+def resolve(name: str) -> Callable[..., Any]:
+    """The factory (usually a class) behind a policy name."""
+    if name in _registered:
+        return _registered[name]
+    if name in BUILTIN:
+        return _import(BUILTIN[name])
+    eps = _entry_points()
+    if name in eps:
+        return eps[name].load()
+    if ":" in name:
+        return _import(name)
+    raise KeyError(f"unknown policy {name!r}; available: {', '.join(available())}, or 'module:Class'")
+
+
+def load(name: str, **kwargs: Any) -> Any:
+    """Instantiate a policy by name, e.g. ``load("antipodal-heuristic", seed=0)``."""
+    policy = resolve(name)(**kwargs)
+    if not callable(getattr(policy, "plan", None)):
+        raise TypeError(f"policy {name!r} has no plan(observation) method")
+    if not getattr(policy, "name", None):
+        policy.name = name
+    return policy
