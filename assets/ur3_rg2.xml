@@ -12,10 +12,11 @@
   Frames
   - World frame: z up, origin at the centre of the robot's mounting face on the table top
     (z = 0). The body `ur3_base` sits at the origin with the identity orientation, so the
-    world frame IS the robot base frame of the UR controller ("Base" on the pendant, ROS
-    `base`). The DH base frame of the UR papers/ROS `base_link` is this frame turned by pi
-    about z (ref 1.1); the turn is on `shoulder_link` below. At q = 0 the arm stretches
-    along +x, i.e. towards the workspace.
+    world frame IS the robot base frame. It is the DH base frame of ref 1.1 (ROS
+    `base_link`) turned by pi about z (tests/test_robot.py checks the chain against the DH
+    forward kinematics with that turn); as far as we recall, ROS-Industrial's `base` frame
+    and the controller's "Base" frame use the same turn. At q = 0 the arm stretches along
+    +x, i.e. towards the workspace.
   - Site `flange`: the UR tool flange frame (ROS `tool0`, DH frame 6): z out of the flange.
   - Site `tcp`: graspnetAPI gripper frame: x = approach (out of the fingers, towards the
     object), y = closing axis (from the right pad to the left pad), z = x cross y (finger
@@ -59,26 +60,29 @@
            (ref 1.2). The real controller also compensates gravity from its dynamic model. -->
       <joint axis="0 1 0" range="-6.28319 6.28319" armature="0.1" actuatorgravcomp="true"/>
       <!-- Position servos: ctrl = target joint angle (rad), ctrl range = joint range.
-           kp/kv were tuned on this model (see tests/test_robot.py): they give a
-           critically-damped-ish response with a natural frequency of roughly 60-100 rad/s at
-           the home pose (well under the 2 ms step's stability limit). The velocity gain is
-           the only damping, so it counts against forcerange like the real drive's effort. -->
+           kp/kv were tuned on this model: natural frequency 90-160 rad/s and damping ratio
+           0.7-1.2 over the home and the stretched-out poses (omega * dt <= 0.35, far from
+           the 2 ms step's stability limit). A MuJoCo position servo damps the absolute joint
+           velocity, so it lags a moving target by (kv / kp) * qdot (1.5 % of the speed here);
+           fgc_sim.sim.robot.servo_ctrl adds that as velocity feed-forward, which cuts the
+           tracking error of a 2.5 rad/s move from 30 mrad to 5 mrad. Torques, including the
+           velocity term and gravity compensation, are clamped to the UR3 maximum torques. -->
       <position inheritrange="1"/>
       <!-- "size3" = the two base joints (shoulder pan, shoulder lift): 56 Nm (ref 1.2). -->
       <default class="size3">
         <joint actuatorfrcrange="-56 56"/>
-        <position kp="3000" kv="100" forcerange="-56 56"/>
+        <position kp="10000" kv="150" forcerange="-56 56"/>
       </default>
       <!-- "size2" = elbow: 28 Nm (ref 1.2); +-pi, as in ROS (ref 1.2: ROS limits it to
            +-180 deg because the forearm would hit the upper arm beyond). -->
       <default class="size2">
         <joint actuatorfrcrange="-28 28" range="-3.14159 3.14159"/>
-        <position kp="2000" kv="60" forcerange="-28 28"/>
+        <position kp="6000" kv="80" forcerange="-28 28"/>
       </default>
       <!-- "size1" = the three wrists: 12 Nm (ref 1.2). -->
       <default class="size1">
         <joint actuatorfrcrange="-12 12"/>
-        <position kp="600" kv="20" forcerange="-12 12"/>
+        <position kp="2000" kv="30" forcerange="-12 12"/>
       </default>
     </default>
 
@@ -86,12 +90,15 @@
       <!-- Prismatic fingers: the joint coordinate is the distance of the finger's pad face
            from the closing-axis centre, 0 .. 55 mm, so the two together give the 0-110 mm
            stroke measured between the inner finger faces (ref 2.1).
-           armature 0.1 kg: reflected inertia of the RG2's geared drive (it is
-           non-backdrivable in reality); it also keeps the stiff finger servo stable.
-           damping 600 N s/m per finger: with the 40 N force cap the fingers then close at
-           about 2 * 40 / 600 = 0.13 m/s, the RG2's top gripping speed of 127 mm/s
-           (ref 2.1, recalled datasheet value [R]); it does nothing once the pads are still. -->
-      <joint type="slide" range="0 0.055" armature="0.1" damping="600"/>
+           armature 2 kg + damping 600 N s/m per finger: with the 40 N force cap the fingers
+           then close at about 2 * 40 / 600 = 0.13 m/s, the RG2's top gripping speed of
+           127 mm/s (ref 2.1, recalled datasheet value [R]), whatever the command, and the
+           heavy reflected inertia stands in for the RG2's non-backdrivable geared drive.
+           Damping does nothing once the pads are still. The armature is that large for a
+           numerical reason, measured on this model: when damping * timestep / (finger mass
+           + armature) exceeds about 1.2, the implicit damping and the pad contact fall into
+           a 25 Hz limit cycle (pad force swinging 40 +- 25 N); here it is 0.58. -->
+      <joint type="slide" range="0 0.055" armature="2.0" damping="600"/>
       <!-- One-piece box pads (no seams: sim 2.3 "pad seam trap"), priority 1 so the pad's
            contact parameters win over any object (sim 2.1, 2.3), condim 4 + torsional
            friction 0.02 (sim 2.5: the best bar-tilt result), sliding friction 1.0 (a rubber
@@ -209,7 +216,7 @@
                        (ref 2.1 [R]; the URDF's 2.3 kg is solid aluminium, ref 2.2): housing
                        0.62 kg + 2 x 0.08 kg fingers. gravcomp: the UR controller is told the
                        tool payload and compensates it, like the arm. -->
-                  <body name="rg2_hand" pos="0 0.0819 0" quat="0 0.70710678 0.70710678 0" childclass="rg2" gravcomp="1">
+                  <body name="rg2_hand" pos="0 0.0819 0" quat="0.70710678 0 0 0.70710678" childclass="rg2" gravcomp="1">
                     <!-- Housing box 130 x 65 x 36 mm: 36 mm is the datasheet thickness, 65 mm the
                          URDF hand width, 130 mm its length (ref 2.1, 2.2: hand mesh 127 mm);
                          uniform-box inertia for 0.62 kg about its centre. -->
@@ -300,7 +307,7 @@
          down, fingers open (width 0.11). Solved with the IK in fgc_sim/control/ik.py; the
          same arm angles are fgc_sim.sim.robot.HOME_QPOS. -->
     <key name="home"
-         qpos="0 -1.5708 1.5708 -1.5708 -1.5708 0 0.055 0.055"
-         ctrl="0 -1.5708 1.5708 -1.5708 -1.5708 0 0.11"/>
+         qpos="-0.412881 -1.54795 0.865998 -0.888844 -1.570796 -0.412881 0.055 0.055"
+         ctrl="-0.412881 -1.54795 0.865998 -0.888844 -1.570796 -0.412881 0.11"/>
   </keyframe>
 </mujoco>

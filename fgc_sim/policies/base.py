@@ -2,9 +2,10 @@
 
 A policy receives the environment's observation dict (``fgc_sim.envs.observation``) and
 returns GraspNet rows in the WORLD frame, sorted by descending score; an empty (0, 17)
-array means "no grasp". ``reset(env)`` is called at the start of every episode with the
-(unwrapped) environment, so privileged policies such as the oracle can read ground
-truth; learned and heuristic policies ignore it. ``close()`` frees resources.
+array means "no grasp". ``reset(env, seed)`` is called at the start of every episode with the
+(unwrapped) environment and a per-episode seed: privileged policies such as the oracle
+read ground truth from ``env``; stochastic policies reseed from ``seed`` so results do not
+depend on how episodes are spread over worker processes. ``close()`` frees resources.
 """
 
 from __future__ import annotations
@@ -32,8 +33,10 @@ class BasePolicy:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
 
-    def reset(self, env: Any = None) -> None:
+    def reset(self, env: Any = None, seed: int | None = None) -> None:
         """Called at the start of every episode; ``env`` is the unwrapped environment."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
 
     def close(self) -> None:
         """Release models, renderers, processes."""

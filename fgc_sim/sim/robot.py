@@ -125,18 +125,26 @@ def apply_physics_options(spec: mujoco.MjSpec) -> None:
         setattr(spec.option, name, value)
 
 
-def attach_robot(scene: mujoco.MjSpec, pos: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
-    """Attach the robot into ``scene`` with its base at ``pos`` (world axes) and apply
-    :data:`PHYSICS_OPTIONS` to the scene.
+def attach_robot(
+    scene: mujoco.MjSpec,
+    pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    prefix: str = "",
+) -> None:
+    """Attach the robot into ``scene`` with its base at ``pos`` (world axes) and set
+    :data:`PHYSICS_OPTIONS` on the scene (first, so that attach sees no option conflict).
 
-    No name prefix is used, so every name in this module stays valid in the scene; the
-    scene must therefore not already use the robot's names. The robot's ``home`` keyframe
-    is not relied on: set arm angles from :data:`HOME_QPOS`.
+    With the default empty ``prefix`` every name in this module stays valid in the scene
+    (the scene must then not use the robot's names itself). MuJoCo warns at compile time
+    that an empty prefix "may prevent the model from being saved correctly"; ``to_xml`` of
+    such a scene was checked to reload with the same joints, actuators, tendon, equality
+    and keyframe. With a prefix, prepend it to every name used from this module. The
+    robot's ``home`` keyframe comes along (other DoFs at their body poses); code should
+    still prefer :func:`set_home`.
     """
+    apply_physics_options(scene)
     robot = load_robot_spec()
     frame = scene.worldbody.add_frame(pos=list(pos))
-    frame.attach_body(robot.body(BASE_BODY), "", "")
-    apply_physics_options(scene)
+    frame.attach_body(robot.body(BASE_BODY), prefix, "")
 
 
 def robot_only_model() -> mujoco.MjModel:
