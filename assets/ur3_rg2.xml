@@ -36,6 +36,7 @@
        stable at this step. -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" solver="Newton"/>
 
+  <!-- Off-screen buffer large enough for 1280 x 960 renders (default is 640 x 480). -->
   <visual>
     <global offwidth="1280" offheight="960"/>
   </visual>
@@ -66,15 +67,21 @@
            velocity, so it lags a moving target by (kv / kp) * qdot (1.5 % of the speed here);
            fgc_sim.sim.robot.servo_ctrl adds that as velocity feed-forward, which cuts the
            tracking error of a 2.5 rad/s move from 30 mrad to 5 mrad. Torques, including the
-           velocity term and gravity compensation, are clamped to the UR3 maximum torques. -->
+           velocity term and gravity compensation, are clamped to the UR3 maximum torques.
+           Measured side effect, worth knowing: implicitfast applies kv implicitly but the
+           contact solver does not see it, and MuJoCo's constraints also ignore the arm's
+           velocity-product (Jdot qdot) accelerations; together they let a held object creep
+           about 1 mm/s against the pads during fast arm motion (tests/test_robot.py HOLD:
+           ~3 mm after a 2 s +-5 cm 2 Hz shake; noslip does not help; half the kv gives ~20 %
+           less, a 1 ms step with pad solref 0.002 gives ~2.5x less). Slow moves: < 0.5 mm. -->
       <position inheritrange="1"/>
       <!-- "size3" = the two base joints (shoulder pan, shoulder lift): 56 Nm (ref 1.2). -->
       <default class="size3">
         <joint actuatorfrcrange="-56 56"/>
         <position kp="10000" kv="150" forcerange="-56 56"/>
       </default>
-      <!-- "size2" = elbow: 28 Nm (ref 1.2); +-pi, as in ROS (ref 1.2: ROS limits it to
-           +-180 deg because the forearm would hit the upper arm beyond). -->
+      <!-- "size2" = elbow: 28 Nm (ref 1.2); range +-pi as in ROS (ref 1.2: the hardware allows
+           +-360 deg, but at +-180 deg the forearm already lies folded onto the upper arm). -->
       <default class="size2">
         <joint actuatorfrcrange="-28 28" range="-3.14159 3.14159"/>
         <position kp="6000" kv="80" forcerange="-28 28"/>
@@ -118,6 +125,7 @@
     <material name="ur_dark" rgba="0.2 0.2 0.22 1"/>
     <material name="rg2_alu" rgba="0.75 0.76 0.78 1"/>
     <material name="rg2_body" rgba="0.93 0.93 0.93 1"/>
+    <material name="rg2_pad" rgba="0.1 0.1 0.1 1"/>
   </asset>
 
   <worldbody>
@@ -132,7 +140,7 @@
 
       <!-- Shoulder: DH d1 = 0.1519 above the mounting face (ref 1.1). No turn here: this
            body chain equals the DH model premultiplied by Rz(pi), i.e. it is expressed in the
-           controller Base frame (see header; checked in tests/test_robot.py). Mass 2.0 kg,
+           robot base frame of the header (checked in tests/test_robot.py). Mass 2.0 kg,
            CoM 2 cm below the shoulder-lift axis, cylinder inertia (ref 1.3, 1.4), all in this
            body frame (z = pan axis). -->
       <body name="shoulder_link" pos="0 0 0.1519" gravcomp="1">
@@ -236,6 +244,7 @@
                       <inertial pos="0.1715 0.009 0" mass="0.08" diaginertia="0.0000036 0.0000486 0.0000469"/>
                       <joint name="rg2_left" axis="0 1 0"/>
                       <geom name="rg2_left_pad" class="pad" size="0.015 0.0015 0.01" pos="0.198 0.0015 0"/>
+                      <geom name="rg2_left_pad_visual" class="visual" type="box" size="0.015 0.0015 0.01" pos="0.198 0.0015 0" material="rg2_pad"/>
                       <geom name="rg2_left_finger_visual" class="visual" type="box" size="0.0415 0.006 0.01" pos="0.1715 0.009 0" material="rg2_alu"/>
                       <geom name="rg2_left_finger_collision" class="collision" type="box" size="0.0415 0.006 0.01" pos="0.1715 0.009 0"/>
                     </body>
@@ -244,6 +253,7 @@
                       <inertial pos="0.1715 -0.009 0" mass="0.08" diaginertia="0.0000036 0.0000486 0.0000469"/>
                       <joint name="rg2_right" axis="0 -1 0"/>
                       <geom name="rg2_right_pad" class="pad" size="0.015 0.0015 0.01" pos="0.198 -0.0015 0"/>
+                      <geom name="rg2_right_pad_visual" class="visual" type="box" size="0.015 0.0015 0.01" pos="0.198 -0.0015 0" material="rg2_pad"/>
                       <geom name="rg2_right_finger_visual" class="visual" type="box" size="0.0415 0.006 0.01" pos="0.1715 -0.009 0" material="rg2_alu"/>
                       <geom name="rg2_right_finger_collision" class="collision" type="box" size="0.0415 0.006 0.01" pos="0.1715 -0.009 0"/>
                     </body>
@@ -283,7 +293,8 @@
 
   <equality>
     <!-- The RG2's fingers are geared together: left = right (sim 2.2: mimic -> joint
-         equality). -->
+         equality), with the 0.005 s time constant Menagerie's 2F-85 uses for its linkage
+         equalities (sim 2.2). -->
     <joint name="rg2_coupling" joint1="rg2_left" joint2="rg2_right" polycoef="0 1 0 0 0" solref="0.005 1"/>
   </equality>
 
@@ -298,7 +309,8 @@
          0-1100 x 0.1 mm). The tendon force reaches each finger with coefficient 1, so the
          force cap of 40 N is the squeeze of EACH pad (ref 2.1: target force 0-40 N).
          kp 8000 N/m saturates the 40 N cap once the target is 5 mm inside the object, so
-         "close" (ctrl 0) grips anything thicker than 5 mm with the full force. -->
+         "close" (ctrl 0) grips anything thicker than 5 mm with the full force. kv 0: the
+         finger joints' own damping (class rg2) already sets the closing speed. -->
     <position name="rg2" tendon="rg2_width" ctrlrange="0 0.11" forcerange="-40 40" kp="8000" kv="0"/>
   </actuator>
 

@@ -32,6 +32,9 @@ from fgc_sim.sim.scene import Scene
 
 #: Arm pose for taking pictures: the arm swung behind its base, out of the camera's view.
 OBSERVE_QPOS: tuple[float, ...] = (np.pi, -1.5708, 1.5708, -1.5708, -1.5708, 0.0)
+#: Upper bound of the shoulder-to-TCP distance: |a2| + |a3| + d4 + d5 + d6 + the RG2's
+#: TCP offset (0.93 m). Targets beyond it skip the IK (cheap rejection of nonsense rows).
+MAX_TCP_REACH = 0.24365 + 0.21325 + 0.11235 + 0.08535 + 0.0819 + robot.TCP_OFFSET
 #: Where the arm starts every attempt's motion: the TCP 0.25 m above the workspace centre.
 READY_QPOS: tuple[float, ...] = robot.HOME_QPOS
 
@@ -100,6 +103,10 @@ class GraspExecutor:
         lift = tcp_grasp.copy()
         lift[:3, 3] += np.array([0.0, 0.0, cfg.lift_height])
 
+        shoulder = np.array([0.0, 0.0, 0.1519])
+        for name, pose in (("pre-grasp", pre), ("grasp", tcp_grasp)):
+            if np.linalg.norm(pose[:3, 3] - shoulder) > MAX_TCP_REACH:
+                return Outcome(Reason.UNREACHABLE, detail=f"{name} is beyond the UR3's reach")
         q_ready = np.asarray(READY_QPOS, float)
         q_pre, reason = self._ik(pre, q_ready, "pre-grasp")
         if reason:

@@ -129,7 +129,10 @@ def parse_row(row: np.ndarray) -> Grasp:
     if height < 0:
         raise InvalidGraspError("height", f"{height:.4g} m is negative")
     rot = arr[ROTATION].reshape(3, 3)
-    err = np.abs(rot.T @ rot - np.eye(3)).max()
+    with np.errstate(over="ignore", invalid="ignore"):  # huge finite entries: rejected below, not warned
+        err = float(np.abs(rot.T @ rot - np.eye(3)).max())
+    if not np.isfinite(err):
+        raise InvalidGraspError("R", "entries too large to be a rotation")
     if err > ORTHONORMAL_TOL:
         raise InvalidGraspError("R", f"not orthonormal (max |R^T R - I| = {err:.3g} > {ORTHONORMAL_TOL})")
     if np.linalg.det(rot) < 0:
@@ -137,8 +140,8 @@ def parse_row(row: np.ndarray) -> Grasp:
     u, _, vt = np.linalg.svd(rot)  # snap to the nearest exact rotation
     rot = u @ vt
     t = arr[TRANSLATION]
-    if np.linalg.norm(t) > MAX_TRANSLATION:
-        raise InvalidGraspError("t", f"{np.linalg.norm(t):.3g} m from the robot base")
+    if np.abs(t).max() > MAX_TRANSLATION:
+        raise InvalidGraspError("t", f"{np.abs(t).max():.3g} m from the robot base (more than {MAX_TRANSLATION} m)")
     obj = arr[OBJECT_ID]
     object_id = int(obj) if np.isfinite(obj) and abs(obj) < 2**31 else -1
     return Grasp(float(arr[SCORE]), float(width), float(height), float(depth), rot, t.copy(), object_id)

@@ -9,11 +9,35 @@ hard-codes strings, plus loaders:
   scene, because ``MjSpec`` attach keeps the parent's ``<option>`` and silently drops the
   child's (elliptic cones and ``impratio`` 10 would be lost, and grasps would slip);
 - :func:`robot_only_model` for Mink IK: a model with the arm and gripper only, so free-joint
-  objects of a scene never enter the IK problem.
+  objects of a scene never enter the IK problem (see :mod:`fgc_sim.control.ik`).
 
 Frames (see the MJCF header): world = robot base frame (z up, origin on the table top at the
-centre of the mounting face); site ``tcp`` = graspnetAPI gripper frame (x approach, y closing
-axis, z finger height) centred between the pads; site ``flange`` = UR ``tool0``.
+centre of the mounting face; the DH base frame turned by pi about z); site ``tcp`` =
+graspnetAPI gripper frame (x approach, y closing axis, z finger height) centred between the
+pads, 0.198 m out from the flange face; site ``flange`` = UR ``tool0``.
+
+Controls: ``ctrl[arm actuator] = target joint angle`` (use :func:`servo_ctrl` to add velocity
+feed-forward on moving targets); ``ctrl[GRIPPER_ACTUATOR] = opening width`` in metres
+(0 .. MAX_WIDTH); each pad then squeezes with at most MAX_GRIP_FORCE. The fingers close at
+about 0.13 m/s whatever the command (full stroke ~0.85 s).
+
+Reach (measured by tests/test_robot.py with :func:`fgc_sim.control.ik.solve_ik` seeded from
+HOME_QPOS, 1 mm / 0.01 rad, within limits, no self or table contact), on the grid x 0.16 ..
+0.40, y -0.12 .. 0.12 (step 0.04), TCP heights 0.02 and 0.10 m:
+
+- top-down (approach -z): the whole grid;
+- tilted 45 deg away from the base (approach with a +radial component): TCP z 0.10 for
+  x >= 0.32 (x >= 0.31 on a finer scan), TCP z 0.02 only for x >= 0.40 (0.38-0.39 for most
+  y); nearer the base there is either no solution (the wrist would have to sit on the base
+  axis) or only self-colliding, folded-elbow ones;
+- tilted 45 deg towards the base: TCP z 0.02 for x <= 0.28, TCP z 0.10 for x <= 0.24
+  (further out the wrist leaves the 0.457 m reach);
+- at 30 deg away from the base (scan with 9 seeds): TCP z 0.10 for x >= 0.28, TCP z 0.02
+  for x >= 0.32.
+
+So a 45-degree tilt works in either the far or the near band of the workspace, never both,
+with a gap around x 0.30; the flange-to-TCP offset of 0.28 m is large next to the UR3's
+0.457 m arm.
 """
 
 from __future__ import annotations

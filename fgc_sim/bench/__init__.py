@@ -1,0 +1,19 @@
+"""Protocol runner: the paper's single-object and clutter protocols, tables, plots, videos.
+
+``fgc-sim-eval`` (``fgc_sim.cli.eval``) is the command-line front end; from Python::
+
+    from fgc_sim.bench import EvalConfig, PolicySpec, evaluate
+    config = EvalConfig(policies=(PolicySpec("oracle", "oracle"),), protocols=("single",),
+                        objects=(5, 12), attempts_single=3)
+    results, run_info = evaluate(config, "eval/oracle")
+
+See ``docs/protocol.md`` for the protocols, seeds and interval method.
+"""
+
+from fgc_sim.bench.config import EvalConfig, Job, PolicySpec, SceneSpec, job_seeds, make_jobs
+from fgc_sim.bench.evaluate import evaluate
+from fgc_sim.bench.results import strip_timings
+from fgc_sim.bench.stats import wilson_interval
+
+__all__ = ["EvalConfig", "PolicySpec", "SceneSpec", "Job", "job_seeds", "make_jobs", "evaluate", "strip_timings",
+           "wilson_interval"]

@@ -1,0 +1,107 @@
+"""Per-object / per-scene aggregates of attempt records, next to the paper's numbers.
+
+Single object: rate = successes / attempts with a Wilson 95% interval.
+Clutter: attempt rate = successes / rounds (5); scene rate = mean over attempts. As every
+attempt has the same nominal number of rounds, that mean equals the pooled proportion of
+successful rounds, and its interval is the Wilson interval of the pooled round successes
+(rounds of one attempt share a pile, so this interval is, if anything, a little narrow).
+VGN's metrics: GSR = successful rounds / rounds executed, DR = objects put in the box /
+objects placed.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any, Iterable
+
+from fgc_sim.bench import paper
+from fgc_sim.bench.config import EvalConfig
+from fgc_sim.bench.stats import rate, wilson_interval
+from fgc_sim.control.outcome import Reason
+
+_REASON_ORDER = [r.value for r in Reason]
+
+
+def reason_counts(outcomes: Iterable[str | None]) -> dict[str, int]:
+    """Counts of each outcome, in the order of :class:`Reason` (unknown values last, sorted)."""
+    counts = Counter("unknown" if o is None else o for o in outcomes)
+    known = [r for r in _REASON_ORDER if counts.get(r)]
+    extra = sorted(k for k in counts if k not in _REASON_ORDER)
+    return {k: counts[k] for k in known + extra}
+
+
+def _interval(successes: int, trials: int) -> list[float]:
+    return list(wilson_interval(successes, trials))
+
+
+def single_entry(object_id: int | None, records: list[dict[str, Any]], object_ids: Iterable[int]) -> dict[str, Any]:
+    n = len(records)
+    k = sum(1 for r in records if r.get("success"))
+    ids = list(object_ids)
+    entry: dict[str, Any] = {}
+    if object_id is not None:
+        entry["object_id"] = object_id
+        entry["label"] = paper.object_label(object_id)
+    entry.update({"attempts": n, "successes": k, "rate": rate(k, n), "ci95": _interval(k, n),
+                  "reasons": reason_counts(r.get("outcome") for r in records)})
+    paper_entry: dict[str, Any] = {}
+    per = paper.single_paper_attempts()
+    for label in paper.LABEL_SETS:
+        values = [paper.single_paper_successes(label, i) for i in ids]
+        if values and all(v is not None for v in values):
+            total = sum(values)
+            paper_entry[label] = {"successes": total, "attempts": per * len(ids), "rate": rate(total, per * len(ids))}
+    entry["paper"] = paper_entry
+    return entry
+
+
+def aggregate_single(config: EvalConfig, records: list[dict[str, Any]]) -> dict[str, Any]:
+    per_object = []
+    for object_id in config.objects:
+        mine = [r for r in records if r.get("object_id") == object_id]
+        per_object.append(single_entry(object_id, mine, [object_id]))
+    return {"per_object": per_object, "all": single_entry(None, records, config.objects)}
+
+
+def _clutter_numbers(records: list[dict[str, Any]], shape: dict[str, tuple[int, int]]) -> dict[str, Any]:
+    """Aggregates of clutter attempts; ``shape`` maps scene name -> (rounds, objects placed)."""
+    attempts = len(records)
+    successes = sum(int(r.get("successes", 0)) for r in records)
+    executed = sum(int(r.get("rounds_executed", 0)) for r in records)
+    nominal = sum(shape[r["scene"]][0] for r in records)
+    placed = sum(shape[r["scene"]][1] for r in records)
+    attempt_rates = [rate(int(r.get("successes", 0)), shape[r["scene"]][0]) for r in records]
+    return {
+        "attempts": attempts,
+        "round_successes": successes,
+        "rounds_nominal": nominal,
+        "rate": sum(attempt_rates) / attempts if attempts else 0.0,
+        "ci95": _interval(min(successes, nominal), nominal),
+        "rounds_executed": executed,
+        "gsr": rate(successes, executed),
+        "gsr_ci95": _interval(successes, executed),
+        "dr": rate(successes, placed),
+        "crashed_attempts": sum(1 for r in records if r.get("end") == "crashed"),
+        "reasons": reason_counts(rd.get("outcome") for r in records for rd in r.get("rounds", [])),
+    }
+
+
+def aggregate_clutter(config: EvalConfig, records: list[dict[str, Any]]) -> dict[str, Any]:
+    shape = {s.name: (s.rounds, len(s.objects)) for s in config.scenes}
+    per_scene = []
+    for scene in config.scenes:
+        mine = [r for r in records if r.get("scene") == scene.name]
+        entry: dict[str, Any] = {"scene": scene.name, "label": paper.scene_label(scene.name),
+                                 "objects": list(scene.objects), "rounds_per_attempt": scene.rounds}
+        entry.update(_clutter_numbers(mine, shape))
+        entry["paper"] = {c: v for c in ("fang", "ours") if (v := paper.clutter_paper_rate(scene.name, c)) is not None}
+        per_scene.append(entry)
+    # All scenes: attempts pooled (every attempt weighs the same, as in the paper's "All" row).
+    all_entry = _clutter_numbers([r for r in records if r.get("scene") in shape], shape)
+    paper_all = {}
+    for column in ("fang", "ours"):
+        values = [e["paper"].get(column) for e in per_scene]
+        if values and all(v is not None for v in values):
+            paper_all[column] = sum(values) / len(values)
+    all_entry["paper"] = paper_all
+    return {"per_scene": per_scene, "all": all_entry}

@@ -1,0 +1,127 @@
+"""What an evaluation run is: the resolved configuration and its list of jobs.
+
+A job is one attempt: ``(policy, "single", object id, k)`` or ``(policy, "clutter", scene,
+k)``. Its seeds are a pure function of ``(seed, protocol, object / scene, k)`` through
+``numpy.random.SeedSequence``, so a job's result does not depend on how many worker
+processes run the jobs, nor in which order. The policy is deliberately *not* part of the
+key: compared policies face exactly the same object poses and piles (common random
+numbers), which makes their difference a paired comparison.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+PROTOCOLS: tuple[str, ...] = ("single", "clutter")
+_PROTOCOL_KEY = {"single": 1, "clutter": 2}
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One policy under test: how the user named it, the registry name, constructor kwargs."""
+
+    label: str  # e.g. "hpm" (from --compare fcm hpm) or the policy name
+    name: str  # registry name or "module:Class"
+    kwargs: tuple[tuple[str, Any], ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"label": self.label, "name": self.name, "kwargs": dict(self.kwargs)}
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    name: str
+    objects: tuple[int, ...]
+    attempts: int
+    rounds: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "objects": list(self.objects), "attempts": self.attempts, "rounds": self.rounds}
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Everything that determines the results (and nothing that does not, e.g. workers)."""
+
+    policies: tuple[PolicySpec, ...]
+    protocols: tuple[str, ...] = PROTOCOLS
+    objects: tuple[int, ...] = ()
+    attempts_single: int = 30
+    scenes: tuple[SceneSpec, ...] = ()
+    episode: str = "paper"
+    strict: bool = False
+    seed: int = 0
+    objects_dir: str | None = None
+    quick: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "policies": [p.as_dict() for p in self.policies],
+            "protocols": list(self.protocols),
+            "seed": self.seed,
+            "strict": self.strict,
+            "objects_dir": self.objects_dir,
+            "quick": self.quick,
+        }
+        if "single" in self.protocols:
+            out["single"] = {"objects": list(self.objects), "attempts": self.attempts_single}
+        if "clutter" in self.protocols:
+            out["clutter"] = {"episode": self.episode, "scenes": [s.as_dict() for s in self.scenes]}
+        return out
+
+
+@dataclass(frozen=True)
+class Job:
+    """One attempt to run. ``index`` orders the results file; ``video`` asks for an MP4."""
+
+    index: int
+    policy_index: int
+    protocol: str
+    item: int | str  # object id (single) or scene name (clutter)
+    attempt: int
+    seed: int  # env.reset(seed=...)
+    policy_seed: int  # policy.reset(env, seed=...)
+    video: str | None = None  # file name (relative to the video folder) or None
+
+
+def job_seeds(seed: int, protocol: str, item: int | str, attempt: int) -> tuple[int, int]:
+    """(env seed, policy seed) of attempt ``attempt`` on ``item`` under ``protocol``.
+
+    Two independent 32-bit words from ``SeedSequence(seed, spawn_key=(protocol, item, k))``;
+    the item enters through a CRC-32 of its name, so scene files are keyed by name.
+    """
+    if seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {seed}")
+    key = (_PROTOCOL_KEY[protocol], zlib.crc32(str(item).encode("utf-8")), int(attempt))
+    words = np.random.SeedSequence(seed, spawn_key=key).generate_state(2, dtype=np.uint32)
+    return int(words[0]), int(words[1])
+
+
+def video_name(policy: PolicySpec, protocol: str, item: int | str, attempt: int) -> str:
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in policy.label)
+    tag = f"obj{int(item):03d}" if protocol == "single" else str(item)
+    return f"{safe}/{protocol}_{tag}_attempt{attempt:02d}.mp4"
+
+
+def make_jobs(config: EvalConfig, video_attempts: int = 0) -> list[Job]:
+    """Every job of the run, in results-file order: policy, protocol, item, attempt.
+
+    ``video_attempts``: record an MP4 of the first that many attempts per object / scene.
+    """
+    jobs: list[Job] = []
+    for p_index, policy in enumerate(config.policies):
+        items: list[tuple[str, int | str, int]] = []
+        if "single" in config.protocols:
+            items += [("single", obj, config.attempts_single) for obj in config.objects]
+        if "clutter" in config.protocols:
+            items += [("clutter", scene.name, scene.attempts) for scene in config.scenes]
+        for protocol, item, attempts in items:
+            for k in range(attempts):
+                env_seed, policy_seed = job_seeds(config.seed, protocol, item, k)
+                video = video_name(policy, protocol, item, k) if k < video_attempts else None
+                jobs.append(Job(len(jobs), p_index, protocol, item, k, env_seed, policy_seed, video))
+    return jobs

@@ -1,0 +1,172 @@
+"""Markdown reports in the layout of the paper's Table 2 (single) and Table 3 (clutter)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fgc_sim.bench import paper
+
+PAPER_NOTE = ("Paper columns: real-robot results of Lu et al. (ICRA 2022), UR3 + OnRobot RG2, "
+              "GraspNet-1Billion objects. Simulated columns: fgc-sim, MuJoCo; unless an objects folder "
+              "was given, the objects are procedural stand-ins sized like the real ones, not the scans.")
+
+
+def pct(x: float | None, digits: int = 2) -> str:
+    return "–" if x is None else f"{100.0 * x:.{digits}f}%"
+
+
+def ci(interval: list[float] | None) -> str:
+    return "" if not interval else f"[{100.0 * interval[0]:.1f}, {100.0 * interval[1]:.1f}]"
+
+
+def _row(cells: list[Any]) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _table(header: list[str], rows: list[list[Any]], align_first_left: bool = True) -> str:
+    sep = [":--" if (k == 0 and align_first_left) else "--:" for k in range(len(header))]
+    return "\n".join([_row(header), _row(sep)] + [_row(r) for r in rows])
+
+
+def _policies_with(results: dict[str, Any], protocol: str) -> list[dict[str, Any]]:
+    return [p for p in results["policies"] if protocol in p]
+
+
+def _who(p: dict[str, Any]) -> str:
+    return p["label"] if p["label"] == p["name"] else f"{p['label']} ({p['name']})"
+
+
+# -- single object (Table 2) -------------------------------------------------------------------
+def single_table(results: dict[str, Any]) -> str:
+    policies = _policies_with(results, "single")
+    if not policies:
+        return ""
+    first = policies[0]["single"]["aggregate"]
+    columns = [e["label"] for e in first["per_object"]] + ["All"]
+    header = ["Object/ID"] + columns
+    rows: list[list[Any]] = []
+
+    def entries(p: dict[str, Any]) -> list[dict[str, Any]]:
+        agg = p["single"]["aggregate"]
+        return agg["per_object"] + [agg["all"]]
+
+    attempts = [[e["attempts"] for e in entries(p)] for p in policies]
+    if all(a == attempts[0] for a in attempts):
+        rows.append(["Attempt"] + attempts[0])
+    for p in policies:
+        es = entries(p)
+        if not all(a == attempts[0] for a in attempts):
+            rows.append([f"{p['label']} Attempt"] + [e["attempts"] for e in es])
+        rows.append([f"**{p['label']}** Success"] + [e["successes"] for e in es])
+        rows.append([f"**{p['label']}** Success Rate [95% CI]"] + [f"{pct(e['rate'])} {ci(e['ci95'])}" for e in es])
+    per_paper = paper.single_paper_attempts()
+    first_entries = first["per_object"] + [first["all"]]
+    for label in paper.LABEL_SETS:
+        values = [e["paper"].get(label) for e in first_entries]
+        if not any(values):
+            continue
+        rows.append([f"Paper {label.upper()} Attempt"] + [v["attempts"] if v else "–" for v in values])
+        rows.append([f"Paper {label.upper()} Success"] + [v["successes"] if v else "–" for v in values])
+        rows.append([f"Paper {label.upper()} Success Rate"] + [pct(v["rate"]) if v else "–" for v in values])
+    title = (f"Single-object grasping (layout of the paper's Table 2). Success: lifted >= 10 cm and still held "
+             f"by both pads after the hold{' and the shake' if results['config'].get('strict') else ''}. "
+             f"Paper: {per_paper} attempts per object on the real robot.")
+    parts = [title, "", _table(header, rows)]
+    for p in policies:
+        parts += ["", f"Outcomes per object, {_who(p)}:", "",
+                  reasons_table(entries(p), [e["label"] for e in entries(p)[:-1]] + ["All"], "Object/ID")]
+    return "\n".join(parts) + "\n"
+
+
+def reasons_table(entries: list[dict[str, Any]], labels: list[str], first: str) -> str:
+    """Outcome counts, one row per entry (the last is the pooled "All"), one column per reason seen."""
+    reasons = list(entries[-1]["reasons"])  # the pooled counts: every reason, in Reason order
+    rows = [[label] + [e["reasons"].get(r, 0) for r in reasons] for label, e in zip(labels, entries)]
+    return _table([first] + reasons, rows)
+
+
+# -- clutter (Table 3) -------------------------------------------------------------------------
+def clutter_table(results: dict[str, Any]) -> str:
+    policies = _policies_with(results, "clutter")
+    if not policies:
+        return ""
+    vgn = results["config"].get("clutter", {}).get("episode") == "vgn"
+    first = policies[0]["clutter"]["aggregate"]
+    header = ["Scene", "Object ID", "Attempt"]
+    for p in policies:
+        header.append(f"**{p['label']}** Success Rate [95% CI]")
+        if vgn:
+            header += [f"**{p['label']}** GSR", f"**{p['label']}** DR"]
+    header += ["Paper Fang et al.", "Paper Ours"]
+
+    def entries(p: dict[str, Any]) -> list[dict[str, Any]]:
+        agg = p["clutter"]["aggregate"]
+        return agg["per_scene"] + [agg["all"]]
+
+    rows = []
+    n = len(first["per_scene"]) + 1
+    for i in range(n):
+        base = entries(policies[0])[i]
+        is_all = i == n - 1
+        attempts = {entries(p)[i]["attempts"] for p in policies}
+        row: list[Any] = ["All" if is_all else base["label"],
+                          "All" if is_all else ",".join(str(o) for o in base["objects"]),
+                          "/".join(str(a) for a in sorted(attempts))]
+        for p in policies:
+            e = entries(p)[i]
+            row.append(f"{pct(e['rate'])} {ci(e['ci95'])}")
+            if vgn:
+                row += [f"{pct(e['gsr'])} {ci(e['gsr_ci95'])}", pct(e["dr"])]
+        row += [pct(base["paper"].get("fang"), 1), pct(base["paper"].get("ours"), 1)]
+        rows.append(row)
+    rounds = "/".join(str(r) for r in sorted({e["rounds_per_attempt"] for e in first["per_scene"]}))
+    title = "Clutter grasping (layout of the paper's Table 3). Each attempt is a fresh drop of the scene's objects, then "
+    if vgn:
+        title += ("grasp rounds until the table is clear or 2 consecutive rounds fail (VGN's rule); ")
+    else:
+        title += f"{rounds} grasp rounds with a new depth image each; "
+    title += ("a round succeeds when the grasped object ends inside the storage box. Success rate = mean over "
+              f"attempts of successes / {rounds}; the interval is a Wilson 95% interval on the pooled round successes.")
+    if vgn:
+        title += (" GSR = successful rounds / rounds executed (Wilson 95% interval), DR = objects put in the box / "
+                  "objects placed.")
+    title += " Paper: 10 attempts per scene on the real robot (Fang et al. = GraspNet baseline, Ours = FGC-GraspNet)."
+    parts = [title, "", _table(header, rows)]
+    for p in policies:
+        es = entries(p)
+        parts += ["", f"Outcomes of the grasp rounds per scene, {_who(p)}:", "",
+                  reasons_table(es, [e["label"] for e in es[:-1]] + ["All"], "Scene")]
+    return "\n".join(parts) + "\n"
+
+
+# -- summary -----------------------------------------------------------------------------------
+def summary(results: dict[str, Any], command: str, run_info: dict[str, Any]) -> str:
+    cfg = results["config"]
+    names = ", ".join(f"{p['label']} (`{p['name']}`)" if p["label"] != p["name"] else f"`{p['name']}`"
+                      for p in results["policies"])
+    lines = [f"# fgc-sim evaluation: {names}", ""]
+    if results.get("partial"):
+        lines += ["**PARTIAL RESULTS**: the run was interrupted; the tables count the attempts that finished.", ""]
+    lines += ["Produced by:", "", "```", command, "```", ""]
+    lines.append(f"- seed {cfg['seed']}, protocols: {', '.join(cfg['protocols'])}"
+                 f"{', strict (shake)' if cfg.get('strict') else ''}{', quick' if cfg.get('quick') else ''}")
+    if "single" in cfg:
+        lines.append(f"- single: objects {', '.join(map(str, cfg['single']['objects']))}, "
+                     f"{cfg['single']['attempts']} attempts each")
+    if "clutter" in cfg:
+        scenes = ", ".join(f"{s['name']} ({s['attempts']} x {s['rounds']} rounds)" for s in cfg["clutter"]["scenes"])
+        lines.append(f"- clutter ({cfg['clutter']['episode']} episodes): {scenes}")
+    lines.append(f"- objects: {cfg['objects_dir'] or 'embedded procedural stand-ins'}")
+    lines.append(f"- workers: {run_info.get('workers')}, wall time {run_info.get('wall_time', 0.0):.1f} s")
+    lines += ["", PAPER_NOTE, ""]
+    single = single_table(results)
+    if single:
+        lines += ["## Single object", "", single]
+    clutter = clutter_table(results)
+    if clutter:
+        lines += ["## Clutter", "", clutter]
+    lines += ["![success rates](success.png)", ""]
+    if run_info.get("videos"):
+        prefix = run_info.get("video_link_prefix", "videos/")
+        lines += ["Videos: " + ", ".join(f"[{v}]({prefix}{v})" for v in run_info["videos"]), ""]
+    return "\n".join(lines)

@@ -1,0 +1,320 @@
+"""``oracle``: antipodal grasps on the TRUE object meshes, checked against the simulated RG2.
+
+Privileged: ``reset(env)`` hands over the environment, and ``plan`` reads the remaining
+objects' meshes and their current world poses from ``env.scene.data`` (objects move
+between clutter rounds); the observation is not used.
+
+Per plan:
+
+1. sample points on every remaining object's surface; cast a ray from each into its
+   object along the inward normal; the exit point closes an antipodal pair, kept when
+   both normals lie in a friction cone around the line (``fcm.friction_angles``);
+2. closing axis = the pair's line; approach = the most downward direction perpendicular
+   to it, tilted about the closing axis by a few angles; contact line held at a few
+   distances behind the fingertips (the row's ``depth``);
+3. each candidate is checked like the executor will run it: fingertips and housing above
+   the table; closing lines cast across the whole finger area (pad and plate) against all
+   objects (``contacts.cast_closing_lines``) to get the width, to see that the pads, not
+   the recessed finger plates, touch first, that no finger starts inside anything and that
+   only the target lies between the fingers; the approach volume of fingers and housing
+   free of any object's surface points; force closure at the pad contacts;
+4. score: low friction needed, top-down approach, contact line through the centre of mass,
+   flat pad contact; the best few are also checked for IK reachability (pre-grasp, grasp,
+   lift) with the executor's own solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from fgc_sim.control.executor import READY_QPOS
+from fgc_sim.control.ik import solve_ik
+from fgc_sim.grasp.contacts import cast_closing_lines
+from fgc_sim.grasp.fcm import friction_angles
+from fgc_sim.grasp.grasp_row import DEFAULT_HEIGHT, make_rows
+from fgc_sim.grasp.sampling import sample_surface_even
+from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
+from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about
+from fgc_sim.sim import robot
+
+_HIT, _BLOCKED = 1, 2
+#: Approaches must point at least this much downwards (-z component).
+MIN_DOWN = 0.25
+
+
+@dataclass
+class _ObjectCache:
+    points: np.ndarray  # (M, 3) object-frame surface sample for grasp points
+    normals: np.ndarray
+    dense: np.ndarray  # (K, 3) object-frame sample for collision tests
+
+
+class OraclePolicy(BasePolicy):
+    """Ground-truth antipodal grasps; see the module docstring."""
+
+    name = "oracle"
+
+    def __init__(self, seed: int = 0, max_grasps: int = 50, samples_per_object: int = 300,
+                 mu_max: float = 0.4, tilts_deg: tuple[float, ...] = (0.0, 20.0, -20.0, 40.0, -40.0),
+                 contact_depths: tuple[float, ...] = (0.004, 0.009, 0.015, 0.021), table_clearance: float = 0.004,
+                 max_checked: int = 2500, check_ik: bool = True, ik_top: int = 12, ik_need: int = 3):
+        super().__init__(seed)
+        self.max_grasps = max_grasps
+        self.samples_per_object = samples_per_object
+        self.mu_max = mu_max
+        self.tilts = np.radians(np.asarray(tilts_deg, dtype=np.float64))
+        self.contact_depths = np.asarray(contact_depths, dtype=np.float64)
+        self.table_clearance = table_clearance
+        self.max_checked = max_checked
+        self.check_ik = check_ik
+        self.ik_top = ik_top
+        self.ik_need = ik_need
+        self.env: Any = None
+        self._cache: dict[str, _ObjectCache] = {}
+        self._ik_model = None
+        self.stats: dict[str, int] = {}
+
+    def reset(self, env: Any = None, seed: int | None = None) -> None:
+        super().reset(env, seed)
+        if env is not None:
+            self.env = getattr(env, "unwrapped", env)
+
+    # -- ground truth ------------------------------------------------------------------------
+    def _object_cache(self, asset) -> _ObjectCache:
+        key = asset.key
+        if key not in self._cache:
+            grasp = sample_surface_even(asset.mesh, 0.005, seed=0)
+            dense = sample_surface_even(asset.mesh, 0.004, seed=1)
+            self._cache[key] = _ObjectCache(grasp.points, grasp.normals, dense.points)
+        return self._cache[key]
+
+    def _world(self):
+        if self.env is None:
+            raise RuntimeError("OraclePolicy needs reset(env) before plan(): it reads the true scene")
+        scene = self.env.scene
+        objs = list(self.env.remaining_objects())
+        meshes, dense, owners, info = [], [], [], []
+        for k, obj in enumerate(objs):
+            pose = obj.pose(scene.data)
+            cache = self._object_cache(obj.asset)
+            mesh = obj.asset.mesh.copy()
+            mesh.apply_transform(pose)
+            meshes.append(mesh)
+            dense.append(cache.dense @ pose[:3, :3].T + pose[:3, 3])
+            owners.append(np.full(len(mesh.faces), k))
+            com = pose[:3, :3] @ obj.asset.center_of_mass + pose[:3, 3]
+            info.append((obj, pose, cache, com))
+        return objs, meshes, dense, owners, info
+
+    # -- planning --------------------------------------------------------------------------
+    def plan(self, observation: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        objs, meshes, dense, owners, info = self._world()
+        if not objs:
+            return empty_plan()
+        scene_mesh = meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+        face_owner = np.concatenate(owners)
+        all_dense = np.concatenate(dense)
+
+        cands = [self._candidates(k, meshes[k], *info[k][1:]) for k in range(len(objs))]
+        cands = [c for c in cands if c is not None]
+        if not cands:
+            return empty_plan()
+        c = {key: np.concatenate([d[key] for d in cands]) for key in cands[0]}
+        # Cheap checks first: table clearance of fingers and housing.
+        rot = frames(c["approach"], c["closing"])
+        keep = lowest_z(rot, c["centre"], np.zeros(len(rot)), c["depth"]) > self.table_clearance
+        keep &= c["approach"][:, 2] <= -MIN_DOWN
+        idx = np.flatnonzero(keep)
+        self.stats = {"candidates": len(rot), "above_table": len(idx)}
+        if len(idx) > self.max_checked:  # best prior first
+            idx = idx[np.argsort(-c["prior"][idx], kind="stable")[: self.max_checked]]
+        if len(idx) == 0:
+            return empty_plan()
+        res = self._evaluate(scene_mesh, face_owner, c["target"][idx], rot[idx], c["centre"][idx], c["depth"][idx])
+        ok = res["ok"]
+        self.stats.update({k: int(v.sum()) for k, v in res.items() if k.startswith("n_")})
+        self.stats["contacts_ok"] = int(ok.sum())
+        idx, rot = idx[ok], rot[idx][ok]
+        res = {k: v[ok] for k, v in res.items()}
+        if len(idx) == 0:
+            return empty_plan()
+        # Centre midway between where the two fingers stop; its own table test with the real opening.
+        width, depth = res["width"], c["depth"][idx]
+        centre = c["centre"][idx] + res["shift"][:, None] * rot[:, :, 1]
+        coms = np.stack([info[k][3] for k in c["target"][idx]])
+        score = self._score(rot, res, coms)
+        score[lowest_z(rot, centre, width, depth) <= self.table_clearance] = -np.inf
+        order = np.argsort(-score, kind="stable")
+        order = order[np.isfinite(score[order])]
+        # The approach volume against every object's surface, best first, until enough are free.
+        free = np.zeros(len(order), dtype=bool)
+        for start in range(0, len(order), 64):
+            sl = order[start : start + 64]
+            free[start : start + 64] = ~points_in_gripper(all_dense, rot[sl], centre[sl], width[sl], depth[sl],
+                                                          swept=True, safety=0.002)
+            if free.sum() >= self.max_grasps:
+                break
+        order = order[free]
+        self.stats["collision_free"] = len(order)
+        if len(order) == 0:
+            return empty_plan()
+        idx, rot, centre, width, depth, score = idx[order], rot[order], centre[order], width[order], depth[order], score[order]
+        if self.check_ik:
+            # Best first until ``ik_need`` are reachable; unreachable ones go after everything.
+            score = score.copy()
+            found = 0
+            for i in range(min(self.ik_top, len(score))):
+                if self._reachable(rot[i], centre[i], depth[i]):
+                    found += 1
+                    if found >= self.ik_need:
+                        break
+                else:
+                    score[i] -= 10.0
+            self.stats["ik_checked"] = i + 1 if len(score) else 0
+        ids = np.array([objs[k].asset.object_id if objs[k].asset.object_id is not None else -1
+                        for k in c["target"][idx]])
+        rows = make_rows(rot, centre, width, depth, score, heights=DEFAULT_HEIGHT, object_ids=ids)
+        return finalize_rows(rows, self.max_grasps)
+
+    def _candidates(self, k: int, mesh: trimesh.Trimesh, pose: np.ndarray, cache: _ObjectCache,
+                    com: np.ndarray) -> dict[str, np.ndarray] | None:
+        n = min(self.samples_per_object, len(cache.points))
+        pick = np.sort(self.rng.choice(len(cache.points), size=n, replace=False))
+        p = cache.points[pick] @ pose[:3, :3].T + pose[:3, 3]
+        nrm = cache.normals[pick] @ pose[:3, :3].T
+        # Into the object along the inward normal: the exit is the other side of the slab.
+        origins = p - 1e-4 * nrm
+        face = np.asarray(mesh.ray.intersects_first(origins, -nrm), dtype=np.int64)
+        hit = face >= 0
+        if not hit.any():
+            return None
+        p, nrm, origins, face = p[hit], nrm[hit], origins[hit], face[hit]
+        fn = mesh.face_normals[face]
+        v0 = mesh.vertices[mesh.faces[face, 0]]
+        denom = np.einsum("ij,ij->i", fn, -nrm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = np.einsum("ij,ij->i", fn, v0 - origins) / denom
+        q = origins - dist[:, None] * nrm
+        ok = (denom > 1e-6) & np.isfinite(dist) & (dist > 0.004) & (dist < RG2.max_width - 0.012)
+        pts = np.stack([p, q], axis=1)
+        nrms = np.stack([nrm, fn], axis=1)
+        ang = friction_angles(pts, nrms).max(axis=-1)
+        ok &= ang <= np.arctan(self.mu_max)
+        if not ok.any():
+            return None
+        p, q = p[ok], q[ok]
+        u = (q - p) / np.linalg.norm(q - p, axis=1, keepdims=True)
+        ok = np.abs(u[:, 2]) < 0.85  # a vertical closing axis cannot be reached from above
+        p, q, u = p[ok], q[ok], u[ok]
+        if len(p) == 0:
+            return None
+        mid = 0.5 * (p + q)
+        down = np.array([0.0, 0.0, -1.0])
+        a0 = down - (u @ down)[:, None] * u
+        a0 /= np.linalg.norm(a0, axis=1, keepdims=True)
+        n_p, n_t, n_d = len(p), len(self.tilts), len(self.contact_depths)
+        tilt = np.tile(np.repeat(self.tilts, n_d), n_p)
+        rep = n_t * n_d
+        u_r, a0_r, mid_r = (np.repeat(x, rep, axis=0) for x in (u, a0, mid))
+        approach = tilt_about(u_r, a0_r, tilt)
+        depth = np.tile(self.contact_depths, n_p * n_t)
+        # Prior: vertical approaches, contact line near the centre of mass.
+        line_dist = np.linalg.norm(np.cross(com - mid_r, u_r), axis=1)
+        prior = -approach[:, 2] - 2.0 * line_dist
+        return {"approach": approach, "closing": u_r, "centre": mid_r, "depth": depth,
+                "target": np.full(len(depth), k), "prior": prior}
+
+    def _evaluate(self, mesh: trimesh.Trimesh, face_owner: np.ndarray, target: np.ndarray, rot: np.ndarray,
+                  centre: np.ndarray, depth: np.ndarray) -> dict[str, np.ndarray]:
+        """Closing-line analysis over the finger area of every candidate (see module docstring)."""
+        g = RG2
+        n = len(rot)
+        back = np.arange(0.001, g.finger_length, 0.005)  # distances behind the fingertip
+        pad = back <= g.pad_length
+        zs = np.array([-0.4, 0.0, 0.4]) * g.finger_height
+        bx, bz = np.meshgrid(back, zs, indexing="ij")
+        bx, bz, is_pad = bx.ravel(), bz.ravel(), np.repeat(pad, len(zs))
+        n_l = len(bx)
+        reach = g.max_width / 2 + g.finger_thickness
+        a, y, h = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
+        x_lv = depth[:, None] - bx[None, :]  # grasp-frame x of each line
+        ctr = centre[:, None, :] + x_lv[..., None] * a[:, None, :] + bz[None, :, None] * h[:, None, :]
+        hits = cast_closing_lines(mesh, ctr, np.broadcast_to(y[:, None, :], ctr.shape), reach)
+        st, yy, face = hits.state, hits.y, hits.face  # (n, L, 2)
+        blocked = (st == _BLOCKED).any(axis=(1, 2))
+        owner = np.where(face >= 0, face_owner[np.maximum(face, 0)], -1)
+        foreign = ((owner >= 0) & (owner != target[:, None, None])).any(axis=(1, 2))
+        # Extent of the object towards each finger on each line (side 0 = -y finger, 1 = +y).
+        ext = np.where(st == _HIT, np.stack([-yy[..., 0], yy[..., 1]], axis=-1), -np.inf)
+        e_pad = np.where(is_pad[None, :, None], ext, -np.inf).max(axis=1)  # (n, 2)
+        e_plate = np.where(~is_pad[None, :, None], ext, -np.inf).max(axis=1)
+        has_pad = np.isfinite(e_pad).all(axis=1)
+        pad_first = (e_pad >= e_plate - g.pad_thickness + 0.001).all(axis=1)
+        stop = np.maximum(e_pad, e_plate - g.pad_thickness)
+        # Re-centre between the two stops; the width then covers both with margin.
+        shift = np.where(has_pad, (stop[:, 1] - stop[:, 0]) / 2, 0.0)
+        half = np.where(has_pad, (stop[:, 0] + stop[:, 1]) / 2, np.inf)
+        width = 2 * half + 0.01
+        thick = (e_pad.sum(axis=1) >= 0.004)
+        ok = ~blocked & ~foreign & has_pad & pad_first & thick & (width <= g.max_width)
+        # Contacts (the pad line reaching furthest on each side) and their normals.
+        ext_pad = np.where(is_pad[None, :, None], ext, -np.inf)
+        kbest = np.argmax(ext_pad, axis=1)  # (n, 2)
+        rows = np.arange(n)
+        pts = np.empty((n, 2, 3))
+        nrm = np.full((n, 2, 3), np.nan)
+        cover = np.zeros(n)
+        for side, sign in ((0, -1.0), (1, 1.0)):
+            kb = kbest[:, side]
+            e = np.where(np.isfinite(e_pad[:, side]), e_pad[:, side], 0.0)
+            pts[:, side] = ctr[rows, kb] + (sign * e)[:, None] * y
+            f = face[rows, kb, side]
+            nrm[:, side] = np.where((f >= 0)[:, None], mesh.face_normals[np.maximum(f, 0)], np.nan)
+            near = is_pad[None, :] & (ext[..., side] >= e_pad[:, side, None] - 0.002)
+            cover += near.sum(axis=1) / max(1, is_pad.sum()) / 2
+        ang = friction_angles(pts, nrm)
+        mu = np.tan(np.clip(np.nanmax(np.where(np.isnan(ang), np.pi / 2, ang), axis=1), 0, np.pi / 2 - 1e-6))
+        ok &= mu <= self.mu_max
+        diag = {"n_blocked": blocked, "n_foreign": foreign, "n_no_pad": ~has_pad, "n_plate_first": has_pad & ~pad_first,
+                "n_too_wide": has_pad & (width > g.max_width), "n_mu": has_pad & (mu > self.mu_max)}
+        width = np.clip(np.where(ok, width, g.max_width), 0.0, g.max_width)
+        return {"ok": ok, "width": width, "shift": shift, "mu": mu, "cover": cover,
+                "contacts": pts, **diag}
+
+    def _score(self, rot: np.ndarray, res: dict[str, np.ndarray], coms: np.ndarray) -> np.ndarray:
+        vert = -rot[:, 2, 0]  # approach . (-z)
+        p = res["contacts"]
+        line = p[:, 1] - p[:, 0]
+        line /= np.linalg.norm(line, axis=1, keepdims=True)
+        com_dist = np.linalg.norm(np.cross(coms - p[:, 0], line), axis=1)
+        s_com = 1.0 - np.clip(com_dist / 0.06, 0, 1)
+        s_mu = 1.0 - np.clip(res["mu"] / self.mu_max, 0, 1)
+        s_wide = 1.0 - np.clip((res["width"] - 0.08) / 0.03, 0, 1)  # room to open beyond the width
+        return 0.35 * vert + 0.25 * s_com + 0.15 * s_mu + 0.15 * res["cover"] + 0.10 * s_wide
+
+    # -- reachability (the executor's IK) -----------------------------------------------------
+    def _reachable(self, rot: np.ndarray, centre: np.ndarray, depth: float) -> bool:
+        """IK for pre-grasp, grasp and lift, seeded like the executor seeds them."""
+        if self._ik_model is None:
+            self._ik_model = robot.robot_only_model()
+            self._arm_adr = [self._ik_model.joint(j).qposadr[0] for j in robot.ARM_JOINTS]
+        model, arm = self._ik_model, self._arm_adr
+        tcp = np.eye(4)
+        tcp[:3, :3] = rot
+        tcp[:3, 3] = centre + (depth - RG2.pad_centre_behind_tip) * rot[:, 0]
+        pre = tcp.copy()
+        pre[:3, 3] -= RG2.standoff * rot[:, 0]
+        lift = tcp.copy()
+        lift[2, 3] += 0.15
+        r1 = solve_ik(model, pre, np.asarray(READY_QPOS, dtype=np.float64))
+        if not r1.converged:
+            return False
+        r2 = solve_ik(model, tcp, r1.q[arm])
+        if not r2.converged or np.abs(r2.q[arm] - r1.q[arm]).max() > 1.0:
+            return False
+        r3 = solve_ik(model, lift, r2.q[arm])
+        return bool(r3.converged and np.abs(r3.q[arm] - r2.q[arm]).max() < 1.0)
