@@ -1,0 +1,111 @@
+"""``fgc-sim-validate-labels``: execute labelled grasps in MuJoCo and report how well FCM and HPM predict success.
+
+    fgc-sim-validate-labels --out eval/label_validation            # the paper's 8 single objects
+    fgc-sim-validate-labels --objects 5 58 --grasps-per-pose 20 --quick
+
+Writes ``validation.json`` (every executed grasp and the analysis), ``validation.md``
+(per-decile success with Wilson intervals, Spearman and ROC AUC with bootstrap intervals,
+for FCM and HPM side by side) and ``reliability.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from fgc_sim.sim.objects import SINGLE_OBJECT_IDS
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fgc-sim-validate-labels", description=__doc__.split("\n\n")[0])
+    p.add_argument("--objects", type=int, nargs="+", default=list(SINGLE_OBJECT_IDS))
+    p.add_argument("--objects-dir", help="GraspNet-1Billion models/ folder (real meshes under the same ids)")
+    p.add_argument("--poses-per-object", type=int, default=2)
+    p.add_argument("--grasps-per-pose", type=int, default=60)
+    p.add_argument("--max-label-points", type=int, default=150, help="grasp points per object label set")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="1 pose x 16 grasps per object: a smoke test")
+    p.add_argument("--out", type=Path, default=Path("eval/label_validation"))
+    return p
+
+
+def _fmt_ci(value: float, ci: tuple[float, float]) -> str:
+    return f"{value:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+
+
+def render_markdown(analysis: dict, command: str) -> str:
+    lines = ["# Do the labels predict simulated grasp success?", "",
+             f"Command: `{command}`", "",
+             f"Executed {analysis['executed']} labelled grasps with the full-arm executor; "
+             f"{analysis['analysed']} reachable ones analysed (unreachable grasps say nothing about either label).", "",
+             "Outcomes: " + ", ".join(f"{k} {v}" for k, v in analysis["outcomes"].items()), "",
+             "| metric | grasps | successes | Spearman rho [95% CI] | ROC AUC [95% CI] |", "|---|---|---|---|---|"]
+    for m in ("fcm", "hpm"):
+        a = analysis[m]
+        lines.append(f"| {m.upper()} | {a['grasps']} | {a['successes']} | {_fmt_ci(a['spearman'], a['spearman_ci'])} | "
+                     f"{_fmt_ci(a['auc'], a['auc_ci'])} |")
+    lines += ["", "Success rate per score decile (Wilson 95% interval):", "",
+              "| score bin | FCM grasps | FCM success | HPM grasps | HPM success |", "|---|---|---|---|---|"]
+    for bf, bh in zip(analysis["fcm"]["bins"], analysis["hpm"]["bins"]):
+        def cell(b):
+            return "-" if not b["attempts"] else f"{100 * b['rate']:.0f}% [{100 * b['ci_low']:.0f}, {100 * b['ci_high']:.0f}]"
+        lines.append(f"| {bf['low']:.1f}-{bf['high']:.1f} | {bf['attempts']} | {cell(bf)} | {bh['attempts']} | {cell(bh)} |")
+    diff = analysis["hpm"]["auc"] - analysis["fcm"]["auc"]
+    lines += ["", f"AUC(HPM) - AUC(FCM) = {diff:+.3f}. Overlapping intervals mean the difference is not resolved "
+              "at this sample size.", ""]
+    return "\n".join(lines)
+
+
+def plot_reliability(analysis: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m, color, shift in (("fcm", "tab:blue", -0.01), ("hpm", "tab:orange", 0.01)):
+        bins = [b for b in analysis[m]["bins"] if b["attempts"]]
+        x = np.array([(b["low"] + b["high"]) / 2 for b in bins]) + shift
+        y = np.array([b["rate"] for b in bins])
+        err = np.array([[b["rate"] - b["ci_low"] for b in bins], [b["ci_high"] - b["rate"] for b in bins]])
+        ax.errorbar(x, y, yerr=err, fmt="o-", color=color, capsize=3,
+                    label=f"{m.upper()} (AUC {analysis[m]['auc']:.2f})")
+    ax.set_xlabel("label score")
+    ax.set_ylabel("simulated success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlim(0, 1)
+    ax.legend()
+    ax.set_title("Label score vs MuJoCo grasp success")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from fgc_sim.grasp.validation import ValidationConfig, run_validation
+
+    if args.quick:
+        args.poses_per_object, args.grasps_per_pose = 1, 16
+    config = ValidationConfig(tuple(args.objects), args.poses_per_object, args.grasps_per_pose, args.max_label_points,
+                              args.seed, args.objects_dir)
+    result = run_validation(config)
+    analysis = result.analysis()
+    command = "fgc-sim-validate-labels " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    args.out.mkdir(parents=True, exist_ok=True)
+    payload = {"config": asdict(config), "command": command, "analysis": analysis,
+               "grasps": [asdict(g) for g in result.grasps]}
+    (args.out / "validation.json").write_text(json.dumps(payload, indent=1) + "\n")
+    (args.out / "validation.md").write_text(render_markdown(analysis, command))
+    plot_reliability(analysis, args.out / "reliability.png")
+    print(render_markdown(analysis, command))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
