@@ -53,6 +53,12 @@ def test_seeded_resets_reproduce(single_env):
 
 def test_top_down_grasp_on_a_box_succeeds(single_env):
     obs, _ = single_env.reset(seed=3, options={"object_id": 58})
+    _grasp_box(single_env)
+    again, _ = single_env.reset(seed=3, options={"object_id": 58})
+    assert all(np.array_equal(obs[k], again[k]) for k in obs), "a seeded reset must not depend on history"
+
+
+def _grasp_box(single_env):
     scene = single_env.unwrapped.scene
     obj = scene.objects[0]
     pose = obj.pose(scene.data)

@@ -350,6 +350,43 @@ def test_reach_tilted_45_degrees(
     assert len(_reach_failures(ik_model, collision_checker, unreachable, tilt)) == len(unreachable)
 
 
+def _tilted_pose(cell: tuple[float, float, float], azimuth: float, tilt: float) -> np.ndarray:
+    """TCP pose with the approach tilted ``tilt`` from straight down towards ``azimuth`` and a
+    horizontal closing axis (perpendicular to the tilt plane), the natural tilted grasp."""
+    a = np.array([math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), -math.cos(tilt)])
+    y = np.cross(a, [0.0, 0.0, 1.0])
+    y /= np.linalg.norm(y)
+    pose = np.eye(4)
+    pose[:3, :3] = np.stack([a, y, np.cross(a, y)], axis=1)
+    pose[:3, 3] = cell
+    return pose
+
+
+def test_every_workspace_point_has_a_45_degree_tilted_grasp(
+    ik_model: mujoco.MjModel, collision_checker: tuple[mujoco.MjModel, mujoco.MjData]
+) -> None:
+    """Must-show: at every grid point of the workspace (both TCP heights) the arm reaches a
+    45-degree tilted TCP pose collision-free, in several tilt directions: at least 4 of 12
+    azimuths everywhere (measured minimum 5, most points 8-11; the missing directions are
+    the bands of test_reach_tilted_45_degrees)."""
+    cmodel, cdata = collision_checker
+    tilt = math.radians(45)
+    azimuths = np.linspace(0.0, 2 * math.pi, 12, endpoint=False)
+    worst, counts = 12, []
+    for cell in [(x, y, z) for x in GRID_X for y in GRID_Y for z in GRID_Z]:
+        reached = 0
+        for az in azimuths:
+            result = solve_ik(ik_model, _tilted_pose(cell, az, tilt), robot.HOME_QPOS)
+            cdata.qpos[:] = result.q
+            mujoco.mj_forward(cmodel, cdata)
+            reached += int(result.converged and not cdata.ncon)
+        worst = min(worst, reached)
+        counts.append(reached)
+        assert reached >= 4, f"{cell}: only {reached}/12 tilt directions reachable"
+    assert worst >= 4
+    print(f"tilted-45 reachable directions per point: min {min(counts)}, median {int(np.median(counts))} of 12")
+
+
 # ----------------------------------------------------------------------------- hold
 
 

@@ -16,8 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from fgc_sim.bench.config import EvalConfig, Job
-from fgc_sim.bench.worker import Worker, init_process, run_in_process
-from fgc_sim.control.outcome import Reason
+from fgc_sim.bench.worker import Worker, init_process, lost_record, run_in_process
 
 
 @dataclass
@@ -57,15 +56,6 @@ class _Tally:
         self.tried += tried
         self.bar.set_postfix_str(f"grasp success {self.ok}/{self.tried}", refresh=False)
         self.bar.update(1)
-
-
-def _lost_worker_record(job: Job, exc: BaseException) -> dict[str, Any]:
-    detail = f"worker process died: {type(exc).__name__}: {exc}"[:500]
-    base = {"attempt": job.attempt, "seed": job.seed, "policy_seed": job.policy_seed, "outcome": Reason.CRASHED.value}
-    if job.protocol == "single":
-        return {"object_id": int(job.item), **base, "success": False, "detail": detail, "timings": {}}
-    return {"scene": job.item, **base, "successes": 0, "rounds_executed": 0, "rate": 0.0, "end": "crashed",
-            "detail": detail, "rounds": [], "timings": {}}
 
 
 def run_jobs(config: EvalConfig, jobs: list[Job], workers: int = 1, video_dir: str | None = None,
@@ -111,8 +101,12 @@ def _run_pool(config: EvalConfig, jobs: list[Job], workers: int, video_dir: str 
                 job = futures[future]
                 try:
                     index, record, side = future.result()
-                except BrokenProcessPool as exc:
-                    index, record, side = job.index, _lost_worker_record(job, exc), {}
+                except BrokenProcessPool as exc:  # a worker died (segfault, out of memory)
+                    index, side = job.index, {}
+                    record = lost_record(job, {"detail": f"worker process died: {type(exc).__name__}: {exc}"[:500]})
+                except Exception as exc:  # noqa: BLE001 - e.g. a result that would not pickle
+                    index, side = job.index, {}
+                    record = lost_record(job, {"detail": f"worker: {type(exc).__name__}: {exc}"[:500]})
                 tally.add(result, index, record, side)
     except KeyboardInterrupt:
         _terminate(pool)

@@ -88,24 +88,6 @@ def reset_policy(policy: Any, env: Any, seed: int) -> None:
         reset(env)
 
 
-def pristine(env: Any) -> None:
-    """Reset every cached world's ``MjData`` (``mj_resetData``) before ``env.reset``.
-
-    ``env.reset`` re-poses the robot and objects but leaves the solver's warm start
-    (``qacc_warmstart``), the clock and similar state from the previous attempt in that
-    world; after a grasp, that history changes the settled drop by ~1e-6 m, enough for a
-    different grasp and outcome. Starting each job from freshly reset data makes a job's
-    result independent of which jobs its worker ran before (so of --workers).
-    """
-    return
-    import mujoco
-
-    worlds = getattr(env.unwrapped, "_worlds", None)
-    if isinstance(worlds, dict):
-        for world in worlds.values():
-            mujoco.mj_resetData(world.scene.model, world.scene.data)
-
-
 class _Recorder:
     """Collects RGB frames of one attempt for an MP4 (``env.render()`` with ``rgb_array``)."""
 
@@ -197,10 +179,11 @@ class Worker:
         """Run one job: (record for results.json, side information such as the video file)."""
         t0 = time.perf_counter()
         side: dict[str, Any] = {}
-        if job.protocol == "single":
-            record = self._single(job, side)
-        else:
-            record = self._clutter(job, side)
+        try:
+            record = self._single(job, side) if job.protocol == "single" else self._clutter(job, side)
+        except Exception as exc:  # noqa: BLE001 - a harness bug must not end the run either
+            record = lost_record(job, crash_fields(exc, "harness"))
+            self.drop_env(job.protocol)
         record["timings"]["attempt"] = time.perf_counter() - t0
         return clean(record), side
 
@@ -208,7 +191,6 @@ class Worker:
         """Reset env and policy; returns (env, policy, obs) or None after recording a crash."""
         try:
             env = self.env(job.protocol)
-            pristine(env)
             t = time.perf_counter()
             obs, info = env.reset(seed=job.seed, options=options)
             record["timings"]["reset"] = time.perf_counter() - t
@@ -366,6 +348,15 @@ class Worker:
             record["timings"][key] = float(sum(values))
         self._finish_video(job, rec, side)
         return record
+
+
+def lost_record(job: Job, fields: dict[str, Any]) -> dict[str, Any]:
+    """The record of a job that produced nothing but an error (``fields``: detail, traceback)."""
+    base = {"attempt": job.attempt, "seed": job.seed, "policy_seed": job.policy_seed, "outcome": Reason.CRASHED.value}
+    if job.protocol == "single":
+        return {"object_id": int(job.item), **base, "success": False, **fields, "timings": {}}
+    return {"scene": job.item, **base, "successes": 0, "rounds_executed": 0, "rate": 0.0, "end": "crashed",
+            **fields, "rounds": [], "timings": {}}
 
 
 # -- process-pool entry points ---------------------------------------------------------------

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -30,7 +31,8 @@ class UsageError(Exception):
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fgc-sim-eval", description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(prog="fgc-sim-eval",
+                                description="Run the paper's grasping protocols on a policy and write its tables.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
     who = p.add_argument_group("what to evaluate")
@@ -115,6 +117,9 @@ def policy_specs(args: argparse.Namespace):
     if args.compare:
         if args.labels:
             raise UsageError("--labels and --compare do not go together; list the label sets in --compare")
+        if args.policy and not any(item in LABEL_SETS for item in args.compare):
+            raise UsageError("with --compare, --policy names the family of the label sets (e.g. --policy graspnet "
+                             "--compare fcm hpm); list policy names in --compare itself")
         names = [policy_name(args.policy, item) if item in LABEL_SETS else item for item in args.compare]
     else:
         names = [policy_name(args.policy, args.labels)]
@@ -236,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
 
         print("\n".join(registry.available()))
         return 0
+    if os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())  # --policy mymodule:MyPolicy from the current folder (spawned workers inherit it)
     try:
         import fgc_sim  # noqa: F401  (MUJOCO_GL before mujoco is imported anywhere)
 

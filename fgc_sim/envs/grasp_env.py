@@ -115,7 +115,7 @@ class FGCGraspEnv(gym.Env):
 
     def _drop(self, object_ids: tuple[int, ...]) -> None:
         self.world = self._world_for(object_ids)
-        self.scene.reset_robot(OBSERVE_QPOS)
+        self.scene.reset(OBSERVE_QPOS)
         self.scene.drop_objects(self.np_random)
 
     def _info(self, outcome: Outcome | None = None) -> dict[str, Any]:

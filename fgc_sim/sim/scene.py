@@ -71,6 +71,15 @@ class Scene:
         self.table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         self.reset_robot()
 
+    def reset(self, arm_qpos: Sequence[float] | None = None) -> None:
+        """Forget all history (clock, warm start, contacts) and put the robot at ``arm_qpos``.
+
+        A seeded drop must not depend on what ran before in this model: the solver's warm
+        start alone shifts a settled pose by ~1e-7 m, enough to change a later grasp.
+        """
+        mujoco.mj_resetData(self.model, self.data)
+        self.reset_robot(arm_qpos)
+
     # -- robot ---------------------------------------------------------------------------
     def reset_robot(self, arm_qpos: Sequence[float] | None = None) -> None:
         """Put the arm at ``arm_qpos`` (default home), gripper open, controls matching, at rest."""
