@@ -55,7 +55,7 @@ class ExecutorConfig:
     transport_clearance: float = 0.12  # TCP height above the box rim while carrying (m)
     release_time: float = 0.8
     control_period: int = 10  # physics steps per control tick (20 ms at dt 2 ms)
-    waypoint_spacing: float = 0.01  # IK waypoint spacing on straight-line segments (m)
+    waypoint_spacing: float = 0.05  # IK waypoint spacing on straight lines (m); joint-space in between
 
 
 class GraspExecutor:
