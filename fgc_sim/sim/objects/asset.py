@@ -97,3 +97,14 @@ def _name_from_path(path: Path) -> str:
         if part and part not in generic:
             return part
     return path.stem
+
+
+def load_family_object(family: str, index: int, mass: float | None = None,
+                       params: DecompositionParams = DecompositionParams()) -> ObjectAsset:
+    """A procedural training object (``fgc_sim.sim.objects.families``) as an asset; parts cached like any mesh."""
+    from fgc_sim.sim.objects.families import family_object
+
+    obj = family_object(family, index)
+    parts, key = convex_decomposition(obj.mesh, params)
+    total, com, inertia = _mass_properties(obj.mesh, parts, obj.mass if mass is None else mass, DEFAULT_DENSITY)
+    return ObjectAsset(obj.name, None, obj.mesh, total, com, inertia, parts, key, f"family:{family}/{index}", True)
