@@ -30,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="1 pose x 16 grasps per object: a smoke test")
     p.add_argument("--out", type=Path, default=Path("eval/label_validation"))
+    p.add_argument("--reanalyse", action="store_true",
+                   help="recompute the analysis, table and plot from OUT/validation.json without executing")
     return p
 
 
@@ -48,12 +50,15 @@ def render_markdown(analysis: dict, command: str) -> str:
         a = analysis[m]
         lines.append(f"| {m.upper()} | {a['grasps']} | {a['successes']} | {_fmt_ci(a['spearman'], a['spearman_ci'])} | "
                      f"{_fmt_ci(a['auc'], a['auc_ci'])} |")
-    lines += ["", "Success rate per score decile (Wilson 95% interval):", "",
-              "| score bin | FCM grasps | FCM success | HPM grasps | HPM success |", "|---|---|---|---|---|"]
+    def cell(b):
+        return "-" if not b["attempts"] else f"{100 * b['rate']:.0f}% [{100 * b['ci_low']:.0f}, {100 * b['ci_high']:.0f}]"
+
+    lines += ["", "Success rate per score bin (Wilson 95% interval): FCM per level (S_t = 1.1 - mu), HPM per decile.", "",
+              "| FCM level S_t | grasps | success | HPM decile | grasps | success |", "|---|---|---|---|---|---|"]
     for bf, bh in zip(analysis["fcm"]["bins"], analysis["hpm"]["bins"]):
-        def cell(b):
-            return "-" if not b["attempts"] else f"{100 * b['rate']:.0f}% [{100 * b['ci_low']:.0f}, {100 * b['ci_high']:.0f}]"
-        lines.append(f"| {bf['low']:.1f}-{bf['high']:.1f} | {bf['attempts']} | {cell(bf)} | {bh['attempts']} | {cell(bh)} |")
+        level = (bf["low"] + bf["high"]) / 2
+        lines.append(f"| {level:.1f} (mu {1.1 - level:.1f}) | {bf['attempts']} | {cell(bf)} | "
+                     f"{bh['low']:.1f}-{bh['high']:.1f} | {bh['attempts']} | {cell(bh)} |")
     diff = analysis["hpm"]["auc"] - analysis["fcm"]["auc"]
     lines += ["", f"AUC(HPM) - AUC(FCM) = {diff:+.3f}. Overlapping intervals mean the difference is not resolved "
               "at this sample size.", ""]
@@ -90,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from fgc_sim.grasp.validation import ValidationConfig, run_validation
 
+    if args.reanalyse:
+        return _reanalyse(args.out)
     if args.quick:
         args.poses_per_object, args.grasps_per_pose = 1, 16
     config = ValidationConfig(tuple(args.objects), args.poses_per_object, args.grasps_per_pose, args.max_label_points,
@@ -97,14 +104,34 @@ def main(argv: list[str] | None = None) -> int:
     result = run_validation(config)
     analysis = result.analysis()
     command = "fgc-sim-validate-labels " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
-    args.out.mkdir(parents=True, exist_ok=True)
+    _write(args.out, config, result, analysis, command)
+    return 0
+
+
+def _reanalyse(out: Path) -> int:
+    from fgc_sim.grasp.validation import ExecutedGrasp, ValidationConfig, ValidationResult
+
+    path = out / "validation.json"
+    if not path.is_file():
+        print(f"fgc-sim-validate-labels: {path} does not exist; run without --reanalyse first", file=sys.stderr)
+        return 2
+    payload = json.loads(path.read_text())
+    cfg = payload["config"]
+    config = ValidationConfig(**{**cfg, "objects": tuple(cfg["objects"])})
+    result = ValidationResult(config, [ExecutedGrasp(**g) for g in payload["grasps"]])
+    _write(out, config, result, result.analysis(), payload["command"])
+    return 0
+
+
+def _write(out: Path, config, result, analysis: dict, command: str) -> None:
+    args_out = out
+    args_out.mkdir(parents=True, exist_ok=True)
     payload = {"config": asdict(config), "command": command, "analysis": analysis,
                "grasps": [asdict(g) for g in result.grasps]}
-    (args.out / "validation.json").write_text(json.dumps(payload, indent=1) + "\n")
-    (args.out / "validation.md").write_text(render_markdown(analysis, command))
-    plot_reliability(analysis, args.out / "reliability.png")
+    (args_out / "validation.json").write_text(json.dumps(payload, indent=1) + "\n")
+    (args_out / "validation.md").write_text(render_markdown(analysis, command))
+    plot_reliability(analysis, args_out / "reliability.png")
     print(render_markdown(analysis, command))
-    return 0
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from fgc_sim.control.outcome import Reason
 from fgc_sim.grasp.grasp_row import make_rows
 from fgc_sim.grasp.labels import LabelParams, ObjectLabels, labels_for_asset
 from fgc_sim.grasp.scene_labels import scene_collision_labels
-from fgc_sim.grasp.validation_stats import predictive_report
+from fgc_sim.grasp.validation_stats import FCM_LEVEL_EDGES, predictive_report
 from fgc_sim.sim.objects import load_object
 from fgc_sim.sim.scene import Scene
 from fgc_sim.sim.scene_config import load_scene_config
@@ -66,9 +66,9 @@ class ValidationResult:
             "analysed": len(used),
             "outcomes": dict(sorted(Counter(g.reason for g in self.grasps).items())),
         }
-        for metric in ("fcm", "hpm"):
+        for metric, edges in (("fcm", FCM_LEVEL_EDGES), ("hpm", None)):  # FCM per level, HPM per decile
             scores = np.array([getattr(g, metric) for g in used], float)
-            out[metric] = predictive_report(metric, scores, success, seed=self.config.seed).as_dict()
+            out[metric] = predictive_report(metric, scores, success, seed=self.config.seed, edges=edges).as_dict()
         return out
 
 
@@ -98,7 +98,7 @@ def sample_grasps(labels: ObjectLabels, pose: np.ndarray, count: int, rng: np.ra
     fcm = labels.fcm[p_idx, v_idx, a_idx, d_idx].astype(float)
     hpm = labels.hpm[p_idx, v_idx, a_idx, d_idx].astype(float)
     pick = np.union1d(_stratified(hpm, np.linspace(0, 1, 11), count // 2, rng),
-                      _stratified(fcm, np.linspace(0.05, 1.05, 11), count - count // 2, rng))
+                      _stratified(fcm, FCM_LEVEL_EDGES, count - count // 2, rng))
     t = labels.points[p_idx[pick]].astype(float) @ pose[:3, :3].T + pose[:3, 3]
     rows = make_rows(world_rot[pick], t, labels.width[p_idx[pick], v_idx[pick], a_idx[pick], d_idx[pick]],
                      labels.depths[d_idx[pick]], hpm[pick], heights=labels.params.gripper.height)

@@ -85,8 +85,12 @@ def bootstrap_ci(fn, scores: np.ndarray, success: np.ndarray, rng: np.random.Gen
     return float(np.quantile(values, a)), float(np.quantile(values, 1 - a))
 
 
+#: FCM takes the ten values 1.1 - mu, mu in {0.1, ..., 1.0}: one bin per level, centred on it.
+FCM_LEVEL_EDGES = np.round(np.linspace(0.05, 1.05, 11), 2)
+
+
 def predictive_report(metric: str, scores: np.ndarray, success: np.ndarray, seed: int = 0,
-                      n_boot: int = 1000) -> PredictiveReport:
+                      n_boot: int = 1000, edges: np.ndarray | None = None) -> PredictiveReport:
     scores = np.asarray(scores, float)
     success = np.asarray(success, bool)
     rng = np.random.default_rng(seed)
@@ -94,5 +98,5 @@ def predictive_report(metric: str, scores: np.ndarray, success: np.ndarray, seed
         metric=metric, grasps=len(scores), successes=int(success.sum()),
         spearman=spearman(scores, success), spearman_ci=bootstrap_ci(spearman, scores, success, rng, n_boot),
         auc=roc_auc(scores, success), auc_ci=bootstrap_ci(roc_auc, scores, success, rng, n_boot),
-        bins=decile_bins(scores, success),
+        bins=decile_bins(scores, success, edges),
     )
