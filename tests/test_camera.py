@@ -97,3 +97,23 @@ def test_rgb_and_close(box_scene: Scene):
     cam.close()  # idempotent
     with pytest.raises(RuntimeError, match="closed"):
         cam.render_depth(box_scene.data)
+
+
+def test_moved_camera_still_matches_the_box(box_scene: Scene):
+    """Training data renders many views of one scene by moving the camera at run time."""
+    from dataclasses import replace
+
+    cfg = replace(box_scene.config.camera, position=(0.30, 0.35, 0.45), target=(0.30, 0.02, 0.0))
+    with DepthCamera(box_scene.model, CAMERA_NAME, box_scene.config.camera) as cam:
+        cam.set_extrinsics(cfg.extrinsics())
+        frame = cam.capture(box_scene.data)
+        np.testing.assert_allclose(frame.extrinsics, cfg.extrinsics())
+    lut = box_scene.geom_to_object_index()
+    seg = frame.segmentation.reshape(-1)[frame.valid]
+    on_box = np.where(seg >= 0, lut[np.clip(seg, 0, None)], -1) == 0
+    pose = box_scene.objects[0].pose(box_scene.data)
+    local = (frame.points_world()[on_box] - pose[:3, 3]) @ pose[:3, :3]
+    assert on_box.sum() > 2000 and np.percentile(np.abs(_box_sdf(local, HALF)), 99) < 0.002
+    # restore for the other tests of the module
+    with DepthCamera(box_scene.model, CAMERA_NAME, box_scene.config.camera) as cam:
+        cam.set_extrinsics(box_scene.config.camera.extrinsics())

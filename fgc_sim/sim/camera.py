@@ -150,9 +150,34 @@ class DepthCamera:
         self._option = mujoco.MjvOption()
         for g in hide_groups:
             self._option.geomgroup[g] = 0
-        self._extrinsics = config.extrinsics()
         self._intrinsics = config.intrinsics
         self._rays = pixel_rays(config.height, config.width, self._intrinsics)
+        self._moved: tuple[int, np.ndarray, np.ndarray] | None = None
+        # Start from the configured pose even if another camera object moved this model's camera.
+        self.set_extrinsics(config.extrinsics())
+
+    @property
+    def extrinsics(self) -> np.ndarray:
+        """Current 4x4 camera-to-world pose (OpenCV axes)."""
+        return self._extrinsics.copy()
+
+    def set_extrinsics(self, pose: np.ndarray) -> None:
+        """Move the camera (``pose``: 4x4 camera-to-world, OpenCV axes) without recompiling.
+
+        Writes the model's camera position and orientation (so later ``mj_forward`` calls
+        keep it) and, at every render, the data's camera frame (so no ``mj_forward`` is
+        needed in between). Used to render many views of one scene for training data.
+        """
+        pose = np.asarray(pose, dtype=float)
+        cam_id = self.model.camera(self.camera).id
+        if self.model.cam_bodyid[cam_id] != 0:
+            raise ValueError(f"camera {self.camera!r} is attached to a body; only world cameras can be moved")
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, (pose[:3, :3] @ np.diag([1.0, -1.0, -1.0])).flatten())
+        self.model.cam_pos[cam_id] = pose[:3, 3]
+        self.model.cam_quat[cam_id] = quat
+        self._moved = (cam_id, pose[:3, 3].copy(), (pose[:3, :3] @ np.diag([1.0, -1.0, -1.0])).flatten())
+        self._extrinsics = pose.copy()
         self._rays_world = world_rays(self._rays, self._extrinsics)
 
     def __enter__(self) -> "DepthCamera":
@@ -166,13 +191,17 @@ class DepthCamera:
             self._renderer.close()
             self._renderer = None
 
-    def _require_open(self) -> mujoco.Renderer:
+    def _require_open(self, data: mujoco.MjData) -> mujoco.Renderer:
         if self._renderer is None:
             raise RuntimeError("DepthCamera is closed")
+        if self._moved is not None:  # the renderer reads the data's camera frame
+            cam_id, pos, xmat = self._moved
+            data.cam_xpos[cam_id] = pos
+            data.cam_xmat[cam_id] = xmat
         return self._renderer
 
     def render_depth(self, data: mujoco.MjData, rng: np.random.Generator | None = None) -> np.ndarray:
-        r = self._require_open()
+        r = self._require_open(data)
         r.enable_depth_rendering()
         r.update_scene(data, camera=self.camera, scene_option=self._option)
         depth = r.render().copy()
@@ -186,7 +215,7 @@ class DepthCamera:
 
     def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         """(H, W) geom id per pixel, -1 where no geom is seen."""
-        r = self._require_open()
+        r = self._require_open(data)
         r.enable_segmentation_rendering()
         r.update_scene(data, camera=self.camera, scene_option=self._option)
         seg = r.render()
@@ -195,7 +224,7 @@ class DepthCamera:
         return ids.astype(np.int32)
 
     def render_rgb(self, data: mujoco.MjData) -> np.ndarray:
-        r = self._require_open()
+        r = self._require_open(data)
         r.update_scene(data, camera=self.camera, scene_option=self._option)
         return r.render().copy()
 
