@@ -1,0 +1,218 @@
+"""Training and test data from the simulator: settled scenes, several camera views each.
+
+A shard is one scene: which procedural objects it holds (``family/index``), their settled
+world poses, their scene-collision masks over the label grid (gripper vs table and the
+other objects, bit-packed), and per camera view the cloud in the camera frame (sampled to
+a fixed size), each point's object index and the camera pose. Grasp labels themselves are
+not copied into shards: they are per object and come from the label cache
+(``fgc_sim.grasp.labels``), keyed by the object's mesh.
+
+Splits follow GraspNet-1Billion: ``train`` and ``test_seen`` use the training objects
+(different scenes), ``test_similar`` new objects of the training families,
+``test_novel`` objects of held-out families. Everything is seeded per scene, so shards do
+not depend on the number of workers or on which shards already exist.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fgc_sim.cache import atomic_write, load_npz, save_npz_atomic
+from fgc_sim.grasp.labels import LabelParams, ObjectLabels, labels_for_asset
+from fgc_sim.sim.objects import ObjectAsset, load_family_object
+from fgc_sim.sim.objects.families import split_objects
+
+SHARD_VERSION = 1
+SPLITS = ("train", "test_seen", "test_similar", "test_novel")
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """What to generate; stored in ``dataset.json`` so a dataset documents itself."""
+
+    train_scenes: int = 120
+    test_scenes: int = 12  # per test split
+    views_per_scene: int = 4
+    objects_per_scene: tuple[int, int] = (3, 5)
+    points_per_view: int = 20000
+    per_family_train: int = 4
+    per_family_similar: int = 2
+    per_family_novel: int = 4
+    label_points: int = 80  # grasp points per object label set (GraspNet's are denser)
+    seed: int = 0
+
+    def label_params(self) -> LabelParams:
+        return LabelParams(max_points=self.label_points)
+
+
+def split_object_ids(config: DatasetConfig) -> dict[str, list[tuple[str, int]]]:
+    objects = split_objects(config.per_family_train, config.per_family_similar, config.per_family_novel)
+    return {"train": objects["train"], "test_seen": objects["train"], "test_similar": objects["similar"],
+            "test_novel": objects["novel"]}
+
+
+def object_spec(family: str, index: int) -> str:
+    return f"{family}/{index}"
+
+
+def parse_object_spec(spec: str) -> tuple[str, int]:
+    family, _, index = spec.partition("/")
+    return family, int(index)
+
+
+def load_labelled_object(spec: str, params: LabelParams) -> tuple[ObjectAsset, ObjectLabels]:
+    """The asset and its (cached) labels for ``family/index``."""
+    family, index = parse_object_spec(spec)
+    asset = load_family_object(family, index)
+    return asset, labels_for_asset(asset, params)
+
+
+def _camera_pose(rng: np.random.Generator, target_center: np.ndarray) -> np.ndarray:
+    """A camera on a cap above the workspace looking at a jittered point of it (OpenCV axes)."""
+    elevation = rng.uniform(np.radians(45), np.radians(80))
+    azimuth = rng.uniform(-np.pi, np.pi)
+    distance = rng.uniform(0.5, 0.75)
+    target = target_center + np.array([rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04), 0.0])
+    eye = target + distance * np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                                        np.sin(elevation)])
+    z = target - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    pose[:3, 3] = eye
+    return pose
+
+
+def scene_seed(config: DatasetConfig, split: str, index: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence([config.seed, SPLITS.index(split), index, SHARD_VERSION])
+
+
+def generate_scene(config: DatasetConfig, split: str, index: int) -> dict[str, np.ndarray]:
+    """Render one scene's shard (arrays ready for ``np.savez``)."""
+    from fgc_sim.envs.observation import workspace_crop
+    from fgc_sim.grasp.scene_labels import scene_collision_labels
+    from fgc_sim.sim.camera import DepthCamera
+    from fgc_sim.sim.scene import CAMERA_NAME, Scene
+    from fgc_sim.sim.scene_config import load_scene_config
+
+    rng = np.random.default_rng(scene_seed(config, split, index))
+    pool = split_object_ids(config)[split]
+    count = int(rng.integers(config.objects_per_scene[0], config.objects_per_scene[1] + 1))
+    chosen = [pool[i] for i in sorted(rng.choice(len(pool), size=min(count, len(pool)), replace=False))]
+    specs = [object_spec(f, i) for f, i in chosen]
+    params = config.label_params()
+    loaded = [load_labelled_object(s, params) for s in specs]
+    cfg = load_scene_config("clutter-1")
+    scene = Scene(cfg, [a for a, _ in loaded])
+    scene.drop_objects(rng)
+    active = scene.active_objects()
+    keep = [k for k, o in enumerate(scene.objects) if o in active]
+    poses = np.stack([scene.objects[k].pose(scene.data) for k in keep])
+    collisions = scene_collision_labels([loaded[k][1] for k in keep], list(poses), table_z=0.0, table_clearance=0.003)
+    geom_object = scene.geom_to_object_index()
+    remap = np.full(len(scene.objects) + 1, -1, np.int8)
+    for new, old in enumerate(keep):
+        remap[old] = new
+    views = config.views_per_scene
+    points = np.zeros((views, config.points_per_view, 3), np.float16)
+    point_object = np.full((views, config.points_per_view), -1, np.int8)
+    camera_poses = np.zeros((views, 4, 4))
+    with DepthCamera(scene.model, CAMERA_NAME, cfg.camera) as camera:
+        for v in range(views):
+            pose = _camera_pose(rng, cfg.workspace.center)
+            camera.set_extrinsics(pose)
+            frame = camera.capture(scene.data)
+            pts = frame.points_camera()
+            seg = frame.segmentation.reshape(-1)[frame.valid]
+            obj = remap[geom_object[np.clip(seg, 0, None)]]
+            obj[seg < 0] = -1
+            idx = np.flatnonzero(workspace_crop(frame.points_world(), cfg.workspace))  # the env's crop
+            idx = rng.choice(idx, size=config.points_per_view, replace=len(idx) < config.points_per_view)
+            points[v] = pts[idx]
+            point_object[v] = obj[idx]
+            camera_poses[v] = pose
+    out = {
+        "version": np.array(SHARD_VERSION),
+        "objects": np.array([specs[k] for k in keep]),
+        "object_poses": poses,
+        "camera_poses": camera_poses,
+        "points": points,
+        "point_object": point_object,
+    }
+    for new, coll in enumerate(collisions):
+        out[f"collision_{new}"] = np.packbits(coll.reshape(-1))
+    return out
+
+
+def shard_path(root: Path, split: str, index: int) -> Path:
+    return Path(root) / split / f"scene_{index:05d}.npz"
+
+
+def _work(args: tuple[DatasetConfig, str, int, str]) -> str:
+    config, split, index, root = args
+    path = shard_path(Path(root), split, index)
+    if load_npz(path) is None:  # resumable: finished shards are skipped
+        save_npz_atomic(path, **generate_scene(config, split, index))
+    return str(path)
+
+
+def prepare_objects(config: DatasetConfig, splits: Sequence[str], progress: bool = True) -> None:
+    """Decompose and label every object of the splits once, serially (workers then hit the caches)."""
+    from tqdm import tqdm
+
+    specs = sorted({object_spec(f, i) for s in splits for f, i in split_object_ids(config)[s]})
+    for spec in tqdm(specs, desc="objects: CoACD + labels", disable=not progress):
+        load_labelled_object(spec, config.label_params())
+
+
+def generate_dataset(root: Path, config: DatasetConfig, splits: Sequence[str] = SPLITS, workers: int = 1,
+                     progress: bool = True) -> list[str]:
+    """Generate (or finish) the shards of ``splits`` under ``root``; returns the shard paths."""
+    from tqdm import tqdm
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    meta_path = root / "dataset.json"
+    if meta_path.exists():
+        stored = json.loads(meta_path.read_text())
+        if stored.get("config") != json.loads(json.dumps(asdict(config))):
+            raise ValueError(f"{meta_path} was generated with a different configuration; use another folder")
+    atomic_write(meta_path, lambda p: p.write_text(json.dumps({"version": SHARD_VERSION, "config": asdict(config)}, indent=1)))
+    prepare_objects(config, splits, progress)
+    jobs = [(config, s, i, str(root)) for s in splits
+            for i in range(config.train_scenes if s == "train" else config.test_scenes)]
+    bar = tqdm(total=len(jobs), desc="scenes", disable=not progress)
+    done: list[str] = []
+    if workers <= 1:
+        for job in jobs:
+            done.append(_work(job))
+            bar.update(1)
+    else:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for path in pool.imap(_work, jobs):
+                done.append(path)
+                bar.update(1)
+    bar.close()
+    return done
+
+
+def read_shard(path: Path) -> dict[str, Any]:
+    """A shard with its collision masks unpacked to the label-grid shapes of its objects."""
+    data = load_npz(Path(path))
+    if data is None:
+        raise FileNotFoundError(f"dataset shard {path} is missing or unreadable")
+    return data
+
+
+def with_overrides(config: DatasetConfig, **kwargs: Any) -> DatasetConfig:
+    return replace(config, **kwargs)

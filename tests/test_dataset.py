@@ -1,0 +1,44 @@
+"""Simulator dataset shards: content, determinism, resumability."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fgc_sim.data.generate import DatasetConfig, generate_dataset, generate_scene, read_shard, split_object_ids
+
+TINY = DatasetConfig(train_scenes=1, test_scenes=1, views_per_scene=2, objects_per_scene=(2, 2), points_per_view=4000,
+                     per_family_train=1, per_family_similar=1, per_family_novel=1, label_points=20)
+
+
+def test_splits_follow_graspnet():
+    ids = split_object_ids(TINY)
+    assert ids["test_seen"] == ids["train"]
+    assert not set(ids["test_similar"]) & set(ids["train"])
+    assert {f for f, _ in ids["test_novel"]} == {"mug", "tool"}
+
+
+def test_shard_contents_and_determinism(tmp_path: Path):
+    paths = generate_dataset(tmp_path, TINY, splits=("train",), progress=False)
+    shard = read_shard(Path(paths[0]))
+    assert shard["points"].shape == (2, 4000, 3) and shard["point_object"].shape == (2, 4000)
+    n_obj = len(shard["objects"])
+    assert n_obj == 2 and shard["object_poses"].shape == (2, 4, 4)
+    assert set(np.unique(shard["point_object"])) <= {-1, 0, 1}
+    assert (shard["point_object"] >= 0).mean() > 0.03  # objects are visible
+    depth = shard["points"][..., 2].astype(float)
+    assert np.all(depth > 0.2) and np.all(depth < 1.2)  # camera frame: z forward, metres
+    again = generate_scene(TINY, "train", 0)
+    assert np.array_equal(again["points"], shard["points"])
+    # resumable: existing shards are kept, not regenerated
+    mtime = Path(paths[0]).stat().st_mtime_ns
+    generate_dataset(tmp_path, TINY, splits=("train",), progress=False)
+    assert Path(paths[0]).stat().st_mtime_ns == mtime
+
+
+def test_config_mismatch_is_refused(tmp_path: Path):
+    generate_dataset(tmp_path, TINY, splits=(), progress=False)
+    with pytest.raises(ValueError, match="different configuration"):
+        generate_dataset(tmp_path, DatasetConfig(train_scenes=9), splits=(), progress=False)
