@@ -58,6 +58,36 @@ class ExecutorConfig:
     waypoint_spacing: float = 0.05  # IK waypoint spacing on straight lines (m); joint-space in between
 
 
+class _PoseChecker:
+    """Robot + table model for rejecting IK solutions in self-collision or touching the table.
+
+    The IK model has no table and Mink's configuration limit knows nothing of link
+    collisions; without this check a solution that folds the gripper into the upper arm
+    is accepted and the arm stalls on the way.
+    """
+
+    def __init__(self) -> None:
+        spec = robot.load_robot_spec()
+        spec.worldbody.add_geom(name="checker_table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2.0, 2.0, 0.01],
+                                pos=[0.0, 0.0, -0.001])  # 1 mm below the top: resting contact is no collision
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+
+    def collision(self, qpos: np.ndarray) -> str:
+        self.data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            if c.dist < 0:
+                return f"{self.model.geom(c.geom1).name or c.geom1} / {self.model.geom(c.geom2).name or c.geom2}"
+        return ""
+
+
+def _pose_checker() -> _PoseChecker:
+    return _PoseChecker()
+
+
 class GraspExecutor:
     """Runs grasp attempts in one ``Scene``. Reuse it across attempts: models are built once."""
 
@@ -65,6 +95,7 @@ class GraspExecutor:
         self.scene = scene
         self.config = config
         self.ik_model = robot.robot_only_model()
+        self._checker = _pose_checker()
         self.contacts = RobotContacts(scene)
         m = scene.model
         self._arm_act = np.array([m.actuator(j).id for j in robot.ARM_JOINTS])
@@ -125,6 +156,10 @@ class GraspExecutor:
         hit = self._move_joints([q_pre], self._free_durations(q_ready, [q_pre]), guard=True)
         if hit:
             return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"moving to pre-grasp: {hit}")
+        self._dwell(0.1)
+        err = float(np.linalg.norm(self.scene.data.site_xpos[self._tcp] - pre[:3, 3]))
+        if err > 0.01:
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"arm stopped {err * 1000:.0f} mm short of the pre-grasp")
         hit = self._move_joints(approach_path, self._line_durations(approach_path), guard=True)
         if hit:
             return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"approaching: {hit}")
@@ -178,10 +213,13 @@ class GraspExecutor:
     def _ik(self, pose: np.ndarray, seed: np.ndarray, what: str) -> tuple[np.ndarray, str]:
         t0 = time.perf_counter()
         res = solve_ik(self.ik_model, pose, seed)
-        self._ik_time += time.perf_counter() - t0
         q = res.q[[self.ik_model.joint(j).qposadr[0] for j in robot.ARM_JOINTS]]
+        hit = self._checker.collision(res.q) if res.converged else ""
+        self._ik_time += time.perf_counter() - t0
         if not res.converged:
             return q, f"no IK for {what} (error {res.pos_err * 1000:.1f} mm, {np.degrees(res.rot_err):.1f} deg)"
+        if hit:
+            return q, f"IK for {what} puts the robot in collision: {hit}"
         return q, ""
 
     def _ik_line(self, start: np.ndarray, end: np.ndarray, q_start: np.ndarray, what: str) -> tuple[list[np.ndarray], str]:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgc_sim.control.executor import ExecutorConfig
 from fgc_sim.grasp.grasp_row import MAX_WIDTH
 from fgc_sim.sim import robot
 
@@ -49,9 +50,9 @@ class RG2Geometry:
     housing_width: float = 0.065
     housing_height: float = 0.036
     #: The executor opens to ``width + open_margin`` (capped at the stroke) before approaching.
-    open_margin: float = 0.02
+    open_margin: float = ExecutorConfig.open_margin
     #: Pre-grasp distance back along the approach (executor default).
-    standoff: float = 0.10
+    standoff: float = ExecutorConfig.standoff
     #: TCP (pad centre) distance behind the fingertips.
     pad_centre_behind_tip: float = robot.FINGERTIP_OFFSET - robot.TCP_OFFSET
     max_width: float = MAX_WIDTH
@@ -96,7 +97,8 @@ def lowest_z(rotations: np.ndarray, centres: np.ndarray, widths: np.ndarray, dep
     low = np.full(len(rot), np.inf)
     for sign in (-1.0, 1.0):
         mid = centres[:, 2] + zr[:, 0] * fx + sign * zr[:, 1] * fy
-        ext = az[:, 0] * geom.finger_length / 2 + az[:, 1] * geom.finger_thickness / 2 + az[:, 2] * geom.finger_height / 2
+        ext = (az[:, 0] * geom.finger_length / 2 + az[:, 1] * geom.finger_thickness / 2
+               + az[:, 2] * geom.finger_height / 2)
         low = np.minimum(low, mid - ext)
     hx = d - geom.finger_length - geom.housing_length / 2
     mid = centres[:, 2] + zr[:, 0] * hx
@@ -106,12 +108,15 @@ def lowest_z(rotations: np.ndarray, centres: np.ndarray, widths: np.ndarray, dep
 
 def points_in_gripper(points: np.ndarray, rotations: np.ndarray, centres: np.ndarray, widths: np.ndarray,
                       depths: np.ndarray, geom: RG2Geometry = RG2, swept: bool = True,
-                      safety: float = 0.002, min_hits: int = 1) -> np.ndarray:
+                      safety: float = 0.002, min_hits: int = 1, tip_safety: float | None = None) -> np.ndarray:
     """Which grasps (N,) have at least ``min_hits`` of ``points`` (M, 3) inside the opened fingers or housing.
 
     Points between the fingers are not collisions (that is what is grasped). ``safety``
-    inflates every box; ``swept`` adds the approach from the pre-grasp.
+    inflates every box (``tip_safety``, default ``safety``, the fingers beyond their tips:
+    what lies just below a fingertip is pressed on if the arm lags or the object sits a
+    little higher than seen); ``swept`` adds the approach from the pre-grasp.
     """
+    tip_safety = safety if tip_safety is None else tip_safety
     rot = np.asarray(rotations, dtype=np.float32).reshape(-1, 3, 3)
     n = len(rot)
     out = np.zeros(n, dtype=bool)
@@ -131,7 +136,7 @@ def points_in_gripper(points: np.ndarray, rotations: np.ndarray, centres: np.nda
         x, y, z = loc[..., 0], np.abs(loc[..., 1]), np.abs(loc[..., 2])
         tip = d[sl, None]
         ho = half_o[sl, None]
-        finger = ((x <= tip + s) & (x >= tip - geom.finger_length - back - s)
+        finger = ((x <= tip + tip_safety) & (x >= tip - geom.finger_length - back - s)
                   & (y >= ho - s) & (y <= ho + geom.finger_thickness + s) & (z <= geom.finger_height / 2 + s))
         hx_hi = tip - geom.finger_length
         housing = ((x <= hx_hi + s) & (x >= hx_hi - geom.housing_length - back - s)

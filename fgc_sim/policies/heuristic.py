@@ -15,7 +15,8 @@ Uses only ``points`` and ``points_mask`` of the observation (and the camera posi
      axes at several angles about its principal horizontal axes, a few centres along the
      fingers; the cloud in the finger's height band sets the width (all of it must fit
      between the fingers) and the band's top the grasp height, the fingertips going up to
-     4 cm below it but staying above the table;
+     4 cm below it but staying above the table; antipodality from the horizontal normals
+     at the band's two ends;
 
    each with a few approach tilts about the closing axis;
 4. reject candidates whose RG2 fingers (swept along the approach) or housing contain
@@ -106,7 +107,7 @@ class AntipodalHeuristicPolicy(BasePolicy):
         np.add.at(centroids, labels, pts)
         centroids /= np.maximum(counts, 1)[:, None]
 
-        fams = [self._antipodal(pts, normals, tree, labels, good), self._slabs(pts, labels, good)]
+        fams = [self._antipodal(pts, normals, tree, labels, good), self._slabs(pts, normals, labels, good)]
         fams = [f for f in fams if f is not None and len(f["centre"])]
         if not fams:
             return empty_plan()
@@ -184,13 +185,14 @@ class AntipodalHeuristicPolicy(BasePolicy):
                 "depth": np.tile(depths, len(src) * n_t), "antipodal": s_ap,
                 "cluster": np.repeat(labels[src], rep)}
 
-    def _slabs(self, pts, labels, good) -> dict[str, np.ndarray] | None:
+    def _slabs(self, pts, normals, labels, good) -> dict[str, np.ndarray] | None:
         half_h = RG2.finger_height / 2 + 0.003
         out: dict[str, list[np.ndarray]] = {k: [] for k in ("approach", "closing", "centre", "width", "depth",
                                                             "antipodal", "cluster")}
         down = np.array([0.0, 0.0, -1.0])
         for lab in np.flatnonzero(good):
             cp = pts[labels == lab]
+            cn = normals[labels == lab]
             xy = cp[:, :2]
             ctr = xy.mean(axis=0)
             cov = np.cov((xy - ctr).T)
@@ -220,9 +222,18 @@ class AntipodalHeuristicPolicy(BasePolicy):
                     depth = float(np.clip(z_top - self.table_clearance - 0.003, 0.01, 0.04))
                     t_z = max(z_top, self.table_clearance + 0.003 + depth)
                     tip_z = t_z - depth
-                    above = bp[bp[:, 2] >= tip_z - 0.002]
+                    sel = bp[:, 2] >= tip_z - 0.002
+                    above, above_n = bp[sel], cn[band][sel]
                     s_close = (above[:, :2] - ctr) @ close
                     lo, hi = float(s_close.min()), float(s_close.max())
+                    # Antipodality seen from above: the outward horizontal normals at both
+                    # ends of the band should point along -closing and +closing.
+                    ends = []
+                    for sign, edge in ((-1.0, lo), (1.0, hi)):
+                        nh = above_n[np.abs(s_close - edge) <= 0.004, :2].sum(axis=0)
+                        norm = np.linalg.norm(nh)
+                        ends.append(sign * float(nh @ close) / norm if norm > 1e-9 else 0.0)
+                    s_ap = float(np.clip(np.mean(ends), 0.0, 1.0))
                     width = hi - lo + self.width_margin
                     if width > MAX_WIDTH:
                         continue
@@ -236,7 +247,7 @@ class AntipodalHeuristicPolicy(BasePolicy):
                         out["centre"].append(centre)
                         out["width"].append(width)
                         out["depth"].append(depth)
-                        out["antipodal"].append(0.6)
+                        out["antipodal"].append(s_ap)
                         out["cluster"].append(lab)
         if not out["centre"]:
             return None

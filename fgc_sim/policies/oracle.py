@@ -19,8 +19,13 @@ Per plan:
    only the target lies between the fingers; the approach volume of fingers and housing
    free of any object's surface points; force closure at the pad contacts;
 4. score: low friction needed, top-down approach, contact line through the centre of mass,
-   flat pad contact; the best few are also checked for IK reachability (pre-grasp, grasp,
-   lift) with the executor's own solver.
+   flat pad contact, room to open; the best are then run through the executor's own IK
+   sequence (pre-grasp from the ready pose, approach and lift lines at its waypoint
+   spacing and branch-jump rule), each configuration also checked for self-collision and
+   arm links near the table on the robot-only model; the first ``ik_need`` reachable ones
+   lead, unreachable ones drop behind every other row.
+
+Surface samples are cached per asset; meshes are posed at every plan.
 """
 
 from __future__ import annotations
@@ -28,10 +33,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import mujoco
 import numpy as np
 import trimesh
 
-from fgc_sim.control.executor import READY_QPOS
+from fgc_sim.control.executor import READY_QPOS, ExecutorConfig
 from fgc_sim.control.ik import solve_ik
 from fgc_sim.grasp.contacts import cast_closing_lines
 from fgc_sim.grasp.fcm import friction_angles
@@ -44,6 +50,8 @@ from fgc_sim.sim import robot
 _HIT, _BLOCKED = 1, 2
 #: Approaches must point at least this much downwards (-z component).
 MIN_DOWN = 0.25
+#: Arm links (elbow, forearm, wrist) must stay this high above the table at pre-grasp and grasp.
+ARM_TABLE_CLEARANCE = 0.015
 
 
 @dataclass
@@ -61,7 +69,7 @@ class OraclePolicy(BasePolicy):
     def __init__(self, seed: int = 0, max_grasps: int = 50, samples_per_object: int = 300,
                  mu_max: float = 0.4, tilts_deg: tuple[float, ...] = (0.0, 20.0, -20.0, 40.0, -40.0),
                  contact_depths: tuple[float, ...] = (0.004, 0.009, 0.015, 0.021), table_clearance: float = 0.004,
-                 max_checked: int = 2500, check_ik: bool = True, ik_top: int = 12, ik_need: int = 3):
+                 max_checked: int = 2500, check_ik: bool = True, ik_top: int = 20, ik_need: int = 3):
         super().__init__(seed)
         self.max_grasps = max_grasps
         self.samples_per_object = samples_per_object
@@ -88,8 +96,13 @@ class OraclePolicy(BasePolicy):
         key = asset.key
         if key not in self._cache:
             grasp = sample_surface_even(asset.mesh, 0.005, seed=0)
-            dense = sample_surface_even(asset.mesh, 0.004, seed=1)
-            self._cache[key] = _ObjectCache(grasp.points, grasp.normals, dense.points)
+            # Collisions: the surface and the convex parts MuJoCo actually collides with
+            # (they stand up to ~3 mm proud of the surface).
+            dense = [sample_surface_even(asset.mesh, 0.004, seed=1).points]
+            parts = getattr(asset, "parts", None)
+            if parts is not None and len(parts):
+                dense.append(sample_surface_even(trimesh.util.concatenate(parts.meshes()), 0.004, seed=2).points)
+            self._cache[key] = _ObjectCache(grasp.points, grasp.normals, np.concatenate(dense))
         return self._cache[key]
 
     def _world(self):
@@ -155,14 +168,15 @@ class OraclePolicy(BasePolicy):
         for start in range(0, len(order), 64):
             sl = order[start : start + 64]
             free[start : start + 64] = ~points_in_gripper(all_dense, rot[sl], centre[sl], width[sl], depth[sl],
-                                                          swept=True, safety=0.002)
+                                                          swept=True, safety=0.002, tip_safety=0.005)
             if free.sum() >= self.max_grasps:
                 break
         order = order[free]
         self.stats["collision_free"] = len(order)
         if len(order) == 0:
             return empty_plan()
-        idx, rot, centre, width, depth, score = idx[order], rot[order], centre[order], width[order], depth[order], score[order]
+        idx, rot, centre = idx[order], rot[order], centre[order]
+        width, depth, score = width[order], depth[order], score[order]
         if self.check_ik:
             # Best first until ``ik_need`` are reachable; unreachable ones go after everything.
             score = score.copy()
@@ -238,7 +252,6 @@ class OraclePolicy(BasePolicy):
         zs = np.array([-0.4, 0.0, 0.4]) * g.finger_height
         bx, bz = np.meshgrid(back, zs, indexing="ij")
         bx, bz, is_pad = bx.ravel(), bz.ravel(), np.repeat(pad, len(zs))
-        n_l = len(bx)
         reach = g.max_width / 2 + g.finger_thickness
         a, y, h = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
         x_lv = depth[:, None] - bx[None, :]  # grasp-frame x of each line
@@ -297,24 +310,71 @@ class OraclePolicy(BasePolicy):
         return 0.35 * vert + 0.25 * s_com + 0.15 * s_mu + 0.15 * res["cover"] + 0.10 * s_wide
 
     # -- reachability (the executor's IK) -----------------------------------------------------
+    def _executor_config(self) -> ExecutorConfig:
+        cfg = getattr(self.env, "executor_config", None)
+        return cfg if isinstance(cfg, ExecutorConfig) else ExecutorConfig()
+
     def _reachable(self, rot: np.ndarray, centre: np.ndarray, depth: float) -> bool:
-        """IK for pre-grasp, grasp and lift, seeded like the executor seeds them."""
+        """The executor's IK sequence (pre-grasp from the ready pose, the approach and lift
+        lines at its waypoint spacing and branch-jump rule), each configuration also free of
+        self-collision and with the links above the table."""
         if self._ik_model is None:
             self._ik_model = robot.robot_only_model()
+            self._ik_data = mujoco.MjData(self._ik_model)
             self._arm_adr = [self._ik_model.joint(j).qposadr[0] for j in robot.ARM_JOINTS]
-        model, arm = self._ik_model, self._arm_adr
+            m = self._ik_model
+            base = m.body(robot.BASE_BODY).id
+            gripper = {m.body(b).id for b in robot.GRIPPER_BODIES}
+            self._link_geoms = np.array([g for g in range(m.ngeom) if (m.geom_contype[g] or m.geom_conaffinity[g])
+                                         and m.geom_bodyid[g] not in gripper and m.geom_bodyid[g] != base
+                                         and int(m.geom_type[g]) in (int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+                                                                     int(mujoco.mjtGeom.mjGEOM_CYLINDER))],
+                                        dtype=np.int64)
+        cfg = self._executor_config()
         tcp = np.eye(4)
         tcp[:3, :3] = rot
         tcp[:3, 3] = centre + (depth - RG2.pad_centre_behind_tip) * rot[:, 0]
         pre = tcp.copy()
-        pre[:3, 3] -= RG2.standoff * rot[:, 0]
+        pre[:3, 3] -= cfg.standoff * rot[:, 0]
         lift = tcp.copy()
-        lift[2, 3] += 0.15
-        r1 = solve_ik(model, pre, np.asarray(READY_QPOS, dtype=np.float64))
-        if not r1.converged:
+        lift[2, 3] += cfg.lift_height
+        r = solve_ik(self._ik_model, pre, np.asarray(READY_QPOS, dtype=np.float64))
+        if not r.converged or not self._config_ok(r.q):
             return False
-        r2 = solve_ik(model, tcp, r1.q[arm])
-        if not r2.converged or np.abs(r2.q[arm] - r1.q[arm]).max() > 1.0:
+        q = r.q[self._arm_adr]
+        for start, end in ((pre, tcp), (tcp, lift)):
+            q = self._line(start, end, q, cfg.waypoint_spacing)
+            if q is None:
+                return False
+        return True
+
+    def _line(self, start: np.ndarray, end: np.ndarray, q: np.ndarray, spacing: float) -> np.ndarray | None:
+        length = float(np.linalg.norm(end[:3, 3] - start[:3, 3]))
+        n = max(2, int(np.ceil(length / spacing)))
+        prev = None
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            pose = end.copy()
+            pose[:3, 3] = start[:3, 3] + s * (end[:3, 3] - start[:3, 3])
+            r = solve_ik(self._ik_model, pose, q)
+            q_new = r.q[self._arm_adr]
+            if not r.converged or (prev is not None and np.abs(q_new - prev).max() > 0.5):
+                return None
+            if not self._config_ok(r.q):
+                return None
+            prev = q = q_new
+        return q
+
+    def _config_ok(self, qpos: np.ndarray) -> bool:
+        """No self-collision (the executor's IK does not look, and a link blocked by another
+        stalls the arm short of its target) and the arm links above the table."""
+        m, d = self._ik_model, self._ik_data
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        if any(d.contact[i].dist < -1e-4 for i in range(d.ncon)):
             return False
-        r3 = solve_ik(model, lift, r2.q[arm])
-        return bool(r3.converged and np.abs(r3.q[arm] - r2.q[arm]).max() < 1.0)
+        g = self._link_geoms
+        axis_z = np.abs(d.geom_xmat[g, 8])
+        radius, half = m.geom_size[g, 0], m.geom_size[g, 1]
+        is_capsule = m.geom_type[g] == int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+        side = np.where(is_capsule, radius, radius * np.sqrt(np.clip(1 - axis_z**2, 0, 1)))
+        return float(np.min(d.geom_xpos[g, 2] - axis_z * half - side)) >= ARM_TABLE_CLEARANCE

@@ -29,6 +29,8 @@ OBJECT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 #: Table contacts add rolling resistance (condim 6, 1 mm): without it a can or an apple
 #: knocked over keeps rolling forever on the frictionless-in-rolling soft-contact model.
 TABLE_FRICTION = (0.8, 0.02, 0.001)
+#: Angular speed (rad/s) below which an object counts as settled (with the linear threshold).
+SETTLE_SPIN = 0.05
 #: Where removed objects are parked: far below the table, out of every camera's view.
 PARKING_Z = -5.0
 
@@ -69,6 +71,9 @@ class Scene:
             obj.geom_ids = np.flatnonzero((self.model.geom_bodyid == obj.body_id) & (self.model.geom_contype > 0))
         self.arm_qpos_adr = np.array([self.model.jnt_qposadr[self.model.joint(j).id] for j in robot.ARM_JOINTS])
         self.table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
+        robot_root = self.model.body(robot.BASE_BODY).id
+        robot_bodies = {b for b in range(self.model.nbody) if _has_ancestor(self.model, b, robot_root)}
+        self._robot_geom = np.isin(self.model.geom_bodyid, list(robot_bodies))
         self.reset_robot()
 
     def reset(self, arm_qpos: Sequence[float] | None = None) -> None:
@@ -108,7 +113,23 @@ class Scene:
         return [o for o in self.objects if self.data.qpos[o.qpos_adr + 2] > PARKING_Z / 2]
 
     def object_speed(self, obj: SceneObject) -> float:
+        """Linear speed of the object (m/s)."""
         return float(np.linalg.norm(self.data.qvel[obj.qvel_adr:obj.qvel_adr + 3]))
+
+    def object_spin(self, obj: SceneObject) -> float:
+        """Angular speed of the object (rad/s): a slowly toppling tube has little linear speed."""
+        return float(np.linalg.norm(self.data.qvel[obj.qvel_adr + 3:obj.qvel_adr + 6]))
+
+    def touches_robot(self, obj: SceneObject) -> bool:
+        """True if the object is in contact with any robot geom (e.g. resting against the base)."""
+        mine = set(obj.geom_ids.tolist())
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            other = g2 if g1 in mine else g1 if g2 in mine else None
+            if other is not None and self._robot_geom[other]:
+                return True
+        return False
 
     def drop_objects(self, rng: np.random.Generator, objects: Sequence[SceneObject] | None = None,
                      max_redrops: int = 5) -> None:
@@ -134,7 +155,7 @@ class Scene:
             mujoco.mj_forward(self.model, self.data)
             self.settle()
             pending = [o for o in pending if not ws.contains_xy(self.data.xpos[o.body_id], margin=0.05)
-                       or self.data.xpos[o.body_id][2] < -0.01]
+                       or self.data.xpos[o.body_id][2] < -0.01 or self.touches_robot(o)]
             if not pending:
                 return
         for obj in pending:  # could not be kept in the workspace: take it out rather than leave it on the floor
@@ -154,7 +175,8 @@ class Scene:
         active = self.active_objects()
         while self.data.time - t0 < max_time:
             self.step(steps_per_check)
-            if self.data.time - t0 > 0.3 and all(self.object_speed(o) < ws.settle_speed for o in active):
+            if self.data.time - t0 > 0.3 and all(self.object_speed(o) < ws.settle_speed
+                                                 and self.object_spin(o) < SETTLE_SPIN for o in active):
                 break
         return self.data.time - t0
 
@@ -179,6 +201,14 @@ class Scene:
         for k, obj in enumerate(self.objects):
             lut[self.model.geom_bodyid == obj.body_id] = k
         return lut
+
+
+def _has_ancestor(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
+    while body > 0:
+        if body == ancestor:
+            return True
+        body = model.body_parentid[body]
+    return False
 
 
 # ---------------------------------------------------------------------------------------

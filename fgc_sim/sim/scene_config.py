@@ -46,10 +46,15 @@ class BoxConfig:
     wall_height: float
     wall_thickness: float
 
+    #: An object resting on others already in the box may stand this far above the rim.
+    PILE_ALLOWANCE = 0.10
+
     def contains(self, point: np.ndarray) -> bool:
-        """True if ``point`` lies inside the box's walls (below their top)."""
+        """True if ``point`` (an object's centre of mass) is within the box's inner footprint
+        and no higher than the rim plus ``PILE_ALLOWANCE`` (objects pile up in the box)."""
         dx, dy = abs(point[0] - self.center[0]), abs(point[1] - self.center[1])
-        return bool(dx <= self.inner_size[0] / 2 and dy <= self.inner_size[1] / 2 and point[2] <= self.wall_height)
+        return bool(dx <= self.inner_size[0] / 2 and dy <= self.inner_size[1] / 2
+                    and point[2] <= self.wall_height + self.PILE_ALLOWANCE)
 
 
 @dataclass(frozen=True)

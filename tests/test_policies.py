@@ -1,0 +1,185 @@
+"""Built-in policies: output contract, seeding, no ground truth in the heuristic, oracle success."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import fgc_sim  # noqa: F401  (registers the environments)
+from fgc_sim import policies
+from fgc_sim.grasp.grasp_row import MAX_WIDTH, ROW_SIZE, SCORE, parse_row
+from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper
+from fgc_sim.policies.heuristic import AntipodalHeuristicPolicy
+from fgc_sim.policies.oracle import OraclePolicy
+from fgc_sim.policies.random_policy import RandomPolicy
+from fgc_sim.sim import robot
+
+NAMES = ("antipodal-heuristic", "oracle", "random")
+#: Workspace of envs/world.toml plus the observation's 5 cm crop margin.
+WS_X, WS_Y = (0.11, 0.45), (-0.17, 0.17)
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gymnasium.make("FGCGrasp-Single-v0")
+    yield e
+    e.close()
+
+
+@pytest.fixture(scope="module")
+def scene_obs(env):
+    """Two settled single-object scenes: (seed, observation) pairs."""
+    out = []
+    for seed, oid in ((3, 58), (4, 44)):
+        obs, _ = env.reset(seed=seed, options={"object_id": oid})
+        out.append((seed, oid, {k: np.copy(v) for k, v in obs.items()}))
+    return out
+
+
+def _plan(env, name, seed, oid, obs, policy_seed=0):
+    env.reset(seed=seed, options={"object_id": oid})  # the oracle reads the live scene
+    pol = policies.load(name, seed=policy_seed)
+    pol.reset(env.unwrapped, seed=policy_seed)
+    return pol.plan(obs)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_load_by_name(name):
+    pol = policies.load(name, seed=1)
+    assert pol.name == name
+    assert isinstance(pol, policies.Policy)
+    assert name in policies.available()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_rows_contract(env, scene_obs, name):
+    for seed, oid, obs in scene_obs:
+        rows = _plan(env, name, seed, oid, obs)
+        assert isinstance(rows, np.ndarray) and rows.dtype == np.float64
+        assert rows.ndim == 2 and rows.shape[1] == ROW_SIZE and len(rows) > 0
+        assert np.all(np.diff(rows[:, SCORE]) <= 0), "rows must be sorted best first"
+        for row in rows:
+            g = parse_row(row)
+            assert 0 < g.width <= MAX_WIDTH
+            assert WS_X[0] <= g.translation[0] <= WS_X[1] and WS_Y[0] <= g.translation[1] <= WS_Y[1]
+            assert -0.01 <= g.translation[2] <= 0.4
+            assert g.approach[2] < 0.0, "approach must point down-ish"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_seed_same_rows(env, scene_obs, name):
+    seed, oid, obs = scene_obs[0]
+    a = _plan(env, name, seed, oid, obs, policy_seed=7)
+    b = _plan(env, name, seed, oid, obs, policy_seed=7)
+    np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ("antipodal-heuristic", "random"))
+def test_different_seed_different_rows(scene_obs, name):
+    _, _, obs = scene_obs[0]
+    a, b = policies.load(name, seed=1), policies.load(name, seed=2)
+    a.reset(None, seed=1)
+    b.reset(None, seed=2)
+    ra, rb = a.plan(obs), b.plan(obs)
+    assert ra.shape != rb.shape or not np.array_equal(ra, rb)
+
+
+def test_reset_reseeds(scene_obs):
+    _, _, obs = scene_obs[0]
+    pol = RandomPolicy(seed=0)
+    pol.reset(None, seed=5)
+    first = pol.plan(obs)
+    pol.plan(obs)
+    pol.reset(None, seed=5)
+    np.testing.assert_array_equal(first, pol.plan(obs))
+
+
+def test_heuristic_ignores_ground_truth(scene_obs):
+    _, _, obs = scene_obs[1]
+    pol = AntipodalHeuristicPolicy(seed=0)
+    pol.reset(None, seed=0)
+    ref = pol.plan(obs)
+    scrambled = dict(obs)
+    scrambled["points_object_id"] = np.random.default_rng(0).permutation(obs["points_object_id"])
+    pol.reset(None, seed=0)
+    np.testing.assert_array_equal(ref, pol.plan(scrambled))
+    stripped = {k: v for k, v in obs.items() if k in ("points", "points_mask", "extrinsics")}
+    pol.reset(None, seed=0)
+    np.testing.assert_array_equal(ref, pol.plan(stripped))
+    assert np.all(ref[:, 16] == -1), "the heuristic cannot know object ids"
+
+
+def test_heuristic_latency(scene_obs):
+    import time
+
+    _, _, obs = scene_obs[0]
+    pol = AntipodalHeuristicPolicy(seed=0)
+    pol.plan(obs)
+    t0 = time.perf_counter()
+    pol.plan(obs)
+    assert time.perf_counter() - t0 < 1.0
+
+
+@pytest.mark.parametrize("cls", (AntipodalHeuristicPolicy, RandomPolicy))
+def test_empty_cloud_gives_empty_plan(scene_obs, cls):
+    _, _, obs = scene_obs[0]
+    empty = dict(obs)
+    empty["points_mask"] = np.zeros_like(obs["points_mask"])
+    rows = cls(seed=0).plan(empty)
+    assert rows.shape == (0, ROW_SIZE)
+
+
+def test_oracle_needs_env(scene_obs):
+    with pytest.raises(RuntimeError):
+        OraclePolicy().plan(scene_obs[0][2])
+
+
+def test_oracle_grasps_toothpaste_box(env):
+    pol = policies.load("oracle", seed=0)
+    successes, reasons = 0, []
+    for seed in range(5):
+        obs, _ = env.reset(seed=100 + seed, options={"object_id": 58})
+        pol.reset(env.unwrapped, seed=seed)
+        rows = pol.plan(obs)
+        assert len(rows) > 0
+        assert np.all(rows[:, 16] == 58)
+        _, reward, terminated, _, info = env.step(rows[0])
+        successes += int(info["success"])
+        reasons.append(info["outcome"])
+    assert successes >= 4, reasons
+
+
+def test_gripper_model_matches_mjcf():
+    model = robot.robot_only_model()
+    housing = model.geom("rg2_housing_collision").size
+    finger = model.geom("rg2_left_finger_collision").size
+    pad = model.geom("rg2_left_pad").size
+    assert np.isclose(2 * housing[0], RG2.housing_length) and np.isclose(2 * housing[1], RG2.housing_width)
+    assert np.isclose(2 * housing[2], RG2.housing_height)
+    assert np.isclose(2 * finger[0], RG2.finger_length) and np.isclose(2 * finger[2], RG2.finger_height)
+    assert np.isclose(2 * pad[1] + 2 * finger[1], RG2.finger_thickness)
+    assert np.isclose(2 * pad[1], RG2.pad_thickness) and np.isclose(2 * pad[0], RG2.pad_length)
+
+
+def test_gripper_model_matches_executor():
+    from fgc_sim.control.executor import ExecutorConfig
+
+    cfg = ExecutorConfig()
+    assert RG2.open_margin == cfg.open_margin and RG2.standoff == cfg.standoff
+    assert np.isclose(RG2.pad_centre_behind_tip, robot.FINGERTIP_OFFSET - robot.TCP_OFFSET)
+
+
+def test_gripper_checks():
+    rot = frames(np.array([[0.0, 0.0, -1.0]]), np.array([[0.0, 1.0, 0.0]]))
+    centre = np.array([[0.3, 0.0, 0.05]])
+    width, depth = np.array([0.04]), np.array([0.02])
+    # Fingertips 2 cm below the centre, fingers 2 cm tall along world x: lowest point z = 0.03.
+    assert np.isclose(lowest_z(rot, centre, width, depth)[0], 0.03)
+    between = np.array([[0.3, 0.0, 0.04]])  # between the fingers: grasped, not a collision
+    on_finger = np.array([[0.3, 0.0305, 0.04]])  # opening 0.06: finger face at y = 0.03
+    in_path = np.array([[0.3, 0.035, 0.12]])  # behind the finger, crossed on the approach
+    assert not points_in_gripper(between, rot, centre, width, depth)[0]
+    assert points_in_gripper(on_finger, rot, centre, width, depth)[0]
+    assert points_in_gripper(in_path, rot, centre, width, depth, swept=True)[0]
+    assert not points_in_gripper(in_path, rot, centre, width, depth, swept=False)[0]
