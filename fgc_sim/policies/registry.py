@@ -22,6 +22,11 @@ BUILTIN: dict[str, str] = {
     "antipodal-heuristic": "fgc_sim.policies.heuristic:AntipodalHeuristicPolicy",
     "oracle": "fgc_sim.policies.oracle:OraclePolicy",
     "random": "fgc_sim.policies.random_policy:RandomPolicy",
+    "fgc-hpm": "fgc_sim.policies.network:fgc_hpm",
+    "fgc-fcm": "fgc_sim.policies.network:fgc_fcm",
+    "graspnet-hpm": "fgc_sim.policies.network:graspnet_hpm",
+    "graspnet-fcm": "fgc_sim.policies.network:graspnet_fcm",
+    "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
 }
 
 _registered: dict[str, Callable[..., Any]] = {}

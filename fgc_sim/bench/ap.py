@@ -1,0 +1,138 @@
+"""GraspNet-style AP on the simulator's held-out test views (paper Table 1).
+
+For every test view a policy plans on the view's cloud; its rows are cut to the top 50
+(the learned policies already apply NMS and a collision check of the gripper against the
+cloud). Each predicted grasp is then scored with the ground-truth labels: it is assigned
+to the object whose label point lies nearest its centre (within ``MATCH_RADIUS``), moved
+into that object's frame, and looked up in the label grid at the nearest view, in-plane
+angle (the grasp is symmetric under a half turn about its approach) and depth. Grasps
+that match nothing, or whose label entry collides with the scene (table or other
+objects), score 0. Precision@k (k = 1..50) of "label score >= threshold", averaged over
+k and views, is the AP at that threshold; mAP averages the thresholds 0, 0.1, 0.3, 0.5,
+0.7, 0.9 (the paper's), AP0.3 and AP0.7 are reported as in the paper. As in GraspNet, the
+denominator stays k when a policy returns fewer than k grasps.
+
+This follows FGC-GraspNet's ``test.py`` (label lookup at the nearest GT grasp) rather
+than graspnetAPI's dex-net re-evaluation of each grasp; it is written down in
+docs/protocol.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from fgc_sim.data.generate import DatasetConfig, load_labelled_object, read_shard
+from fgc_sim.grasp.grasp_row import ROTATION, TRANSLATION, DEPTH
+from fgc_sim.grasp.views import approach_frames, generate_views
+
+THRESHOLDS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9)
+TOP_K = 50
+#: A predicted grasp centre farther than this from every label point matches nothing (m).
+MATCH_RADIUS = 0.01
+SPLITS = ("test_seen", "test_similar", "test_novel")
+
+
+@dataclass
+class SceneLabels:
+    """The labels of one shard's objects in the world frame, ready for lookup."""
+
+    objects: list[Any]  # ObjectLabels
+    poses: np.ndarray  # (K, 4, 4) object-to-world
+    collisions: list[np.ndarray]  # (Np, V, A, D) bool scene collisions
+    tree: cKDTree = field(init=False)
+    owner: np.ndarray = field(init=False)
+    local_index: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        world = [lab.points.astype(np.float64) @ p[:3, :3].T + p[:3, 3] for lab, p in zip(self.objects, self.poses)]
+        self.owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(world)])
+        self.local_index = np.concatenate([np.arange(len(w)) for w in world])
+        self.tree = cKDTree(np.concatenate(world))
+
+
+def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
+    """Ground-truth label score of each world-frame row (0 where unmatched or colliding)."""
+    out = np.zeros(len(rows))
+    if len(rows) == 0:
+        return out
+    dist, idx = scene.tree.query(rows[:, TRANSLATION])
+    views = generate_views(scene.objects[0].params.n_views)
+    for i in np.flatnonzero(dist <= MATCH_RADIUS):
+        k, p = scene.owner[idx[i]], scene.local_index[idx[i]]
+        lab, pose = scene.objects[k], scene.poses[k]
+        rot = pose[:3, :3].T @ rows[i, ROTATION].reshape(3, 3)  # grasp in the object frame
+        v = int(np.argmax(-views @ rot[:, 0]))
+        base = approach_frames(-views[v])
+        rel = base.T @ rot  # = Rx(angle)
+        angle = np.arctan2(rel[2, 1], rel[1, 1]) % np.pi
+        n_ang = len(lab.angles)
+        a = int(np.rint(angle / (np.pi / n_ang))) % n_ang
+        d = int(np.argmin(np.abs(lab.depths - rows[i, DEPTH])))
+        if scene.collisions[k][p, v, a, d]:
+            continue
+        out[i] = max(0.0, float(lab.scores(metric)[p, v, a, d]))
+    return out
+
+
+def precision_at_k(scores: np.ndarray, threshold: float, top_k: int = TOP_K) -> np.ndarray:
+    """(top_k,) precision of the first k grasps (denominator k even when fewer were given)."""
+    hits = np.zeros(top_k)
+    good = (scores[:top_k] >= threshold) & (scores[:top_k] > 0)
+    hits[: len(good)] = good
+    return np.cumsum(hits) / np.arange(1, top_k + 1)
+
+
+def view_observation(shard: dict[str, np.ndarray], view: int) -> dict[str, np.ndarray]:
+    """The environment's observation format rebuilt from a stored view (world-frame points)."""
+    cam = shard["camera_poses"][view]
+    pts = shard["points"][view].astype(np.float64) @ cam[:3, :3].T + cam[:3, 3]
+    n = len(pts)
+    return {"points": pts.astype(np.float32), "points_mask": np.ones(n, np.int8),
+            "points_object_id": np.full(n, -1, np.int32), "extrinsics": cam.astype(np.float32),
+            "intrinsics": np.array([[615.0, 0, 320], [0, 615.0, 240], [0, 0, 1]], np.float32),
+            "depth": np.zeros((480, 640), np.float32)}
+
+
+def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
+                max_views: int | None = None, progress: bool = True) -> dict[str, Any]:
+    """AP table entries for ``policy`` on the dataset under ``root``."""
+    import json
+
+    from tqdm import tqdm
+
+    raw = json.loads((Path(root) / "dataset.json").read_text())["config"]
+    raw["objects_per_scene"] = tuple(raw["objects_per_scene"])
+    config = DatasetConfig(**raw)
+    params = config.label_params()
+    results: dict[str, Any] = {}
+    for split in splits:
+        shards = sorted((Path(root) / split).glob("scene_*.npz"))
+        if not shards:
+            raise FileNotFoundError(f"no shards in {Path(root) / split}: generate the test splits first")
+        per_view = []
+        jobs = [(s, v) for s in shards for v in range(read_shard(s)["points"].shape[0])]
+        if max_views is not None:
+            jobs = jobs[:max_views]
+        cache: dict[Path, SceneLabels] = {}
+        for s, v in tqdm(jobs, desc=f"AP {split}", disable=not progress):
+            shard = read_shard(s)
+            if s not in cache:
+                objs = [load_labelled_object(str(spec), params)[1] for spec in shard["objects"]]
+                colls = [np.unpackbits(shard[f"collision_{j}"])[: lab.fcm.size].reshape(lab.fcm.shape).astype(bool)
+                         for j, lab in enumerate(objs)]
+                cache = {s: SceneLabels(objs, shard["object_poses"], colls)}
+            if hasattr(policy, "reset"):
+                policy.reset(None, seed=len(per_view))
+            rows = np.asarray(policy.plan(view_observation(shard, v)))[:TOP_K]
+            scores = label_scores(rows, cache[s], metric)
+            per_view.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
+        prec = np.stack(per_view)  # (views, thresholds, k)
+        ap = 100 * prec.mean(axis=(0, 2))
+        results[split] = {"views": len(per_view), "mAP": float(ap.mean()),
+                          **{f"AP{t:g}": float(a) for t, a in zip(THRESHOLDS, ap)}}
+    return results

@@ -1,0 +1,77 @@
+"""``fgc-sim-ap``: GraspNet-style AP of policies on the simulator's seen / similar / novel test views.
+
+    fgc-sim-ap --data data/sim --policies graspnet-hpm fgc-hpm antipodal-heuristic --out eval/ap
+
+Writes ``ap.json`` and ``table_ap.md`` in the layout of the paper's Table 1 (mAP, AP0.3 and
+AP0.7 per split), with the paper's RealSense numbers alongside for reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+#: Paper Table 1, RealSense (mAP / AP0.3 / AP0.7 for seen, unseen=similar, novel).
+PAPER_TABLE1 = {
+    "Fang et al.": [(37.40, 34.75, 18.79), (35.01, 30.25, 17.54), (23.22, 12.36, 3.21)],
+    "Ours (no depth)": [(41.88, 41.59, 24.11), (36.75, 33.47, 19.21), (24.48, 14.61, 3.89)],
+    "Ours": [(49.68, 53.06, 33.73), (40.09, 38.40, 23.31), (26.01, 17.37, 5.03)],
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fgc-sim-ap", description=__doc__.split("\n\n")[0])
+    p.add_argument("--data", type=Path, required=True, help="dataset folder from fgc-sim-dataset")
+    p.add_argument("--policies", nargs="+", required=True, help="policy names (or module:Class)")
+    p.add_argument("--metric", choices=("hpm", "fcm"), default="hpm", help="label score used as ground truth")
+    p.add_argument("--max-views", type=int, default=None, help="views per split (default all)")
+    p.add_argument("--out", type=Path, default=Path("eval/ap"))
+    return p
+
+
+def render(results: dict, metric: str, command: str) -> str:
+    from fgc_sim.bench.ap import SPLITS
+
+    head = "| policy | " + " | ".join(f"{s.removeprefix('test_')} mAP | AP0.3 | AP0.7" for s in SPLITS) + " |"
+    lines = [f"# AP on the simulator's test views ({metric.upper()} labels as ground truth)", "",
+             f"Command: `{command}`", "", head, "|---|" + "---|" * (3 * len(SPLITS))]
+    for name, res in results.items():
+        cells = [f"{res[s]['mAP']:.2f} | {res[s]['AP0.3']:.2f} | {res[s]['AP0.7']:.2f}" for s in SPLITS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Paper Table 1 (real GraspNet-1Billion RealSense data; not comparable in absolute terms):", "", head,
+              "|---|" + "---|" * (3 * len(SPLITS))]
+    for name, rows in PAPER_TABLE1.items():
+        lines.append(f"| {name} | " + " | ".join(f"{a:.2f} | {b:.2f} | {c:.2f}" for a, b, c in rows) + " |")
+    views = {s: next(iter(results.values()))[s]["views"] for s in SPLITS} if results else {}
+    lines += ["", f"Views per split: {views}. AP in percent; protocol in docs/protocol.md.", ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from fgc_sim.bench.ap import evaluate_ap
+    from fgc_sim.policies import load
+
+    results = {}
+    for name in args.policies:
+        try:
+            policy = load(name)
+        except (KeyError, ImportError, FileNotFoundError) as exc:
+            print(f"fgc-sim-ap: cannot load policy {name!r}: {exc}", file=sys.stderr)
+            return 2
+        results[name] = evaluate_ap(policy, args.data, metric=args.metric, max_views=args.max_views)
+    command = "fgc-sim-ap " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "ap.json").write_text(json.dumps({"command": command, "metric": args.metric, "results": results},
+                                                 indent=1) + "\n")
+    table = render(results, args.metric, command)
+    (args.out / "table_ap.md").write_text(table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""Learned policies: a trained FGC-GraspNet / GraspNet-baseline checkpoint behind ``plan(obs)``.
+
+The networks work in the camera frame, as on the real robot: the observation's world-frame
+cloud is moved into the camera frame with the extrinsics, subsampled to the model's input
+size (seeded), run through the network, decoded (NMS 3 cm / 30 deg, collision check of the
+gripper against the cloud, top-k), and the rows are moved back to the world frame.
+
+Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
+(``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
+``graspnet-fcm`` are registered by name.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from fgc_sim.grasp.grasp_row import transform_rows
+from fgc_sim.paths import PROJECT_ROOT
+from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
+
+SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm")
+
+
+def policies_dir() -> Path:
+    return PROJECT_ROOT / "policies"
+
+
+class NetworkPolicy(BasePolicy):
+    """A checkpoint written by ``fgc-sim-train`` (``model.pt``) as a policy."""
+
+    def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
+                 name: str | None = None, threads: int | None = None):
+        super().__init__(seed)
+        from fgc_sim.nets.decode import DecodeConfig
+        from fgc_sim.nets.model import load_checkpoint
+
+        path = Path(checkpoint)
+        if not path.is_file():
+            raise FileNotFoundError(f"checkpoint {path} not found (train one with fgc-sim-train)")
+        if threads:
+            torch.set_num_threads(threads)
+        self.device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
+                                   ("cpu" if device == "auto" else device))
+        self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
+        self.decode_config = DecodeConfig(top_k=top_k)
+        self.name = name or path.parent.name
+        self.checkpoint = path
+
+    def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        from fgc_sim.nets.decode import decode
+
+        mask = observation["points_mask"].astype(bool)
+        world = observation["points"][mask].astype(np.float64)
+        if len(world) < 100:
+            return empty_plan()
+        cam_to_world = observation["extrinsics"].astype(np.float64)
+        world_to_cam = np.linalg.inv(cam_to_world)
+        cloud = (world @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]).astype(np.float32)
+        n = self.model.cfg.num_points
+        pick = self.rng.choice(len(cloud), size=n, replace=len(cloud) < n)
+        with torch.no_grad():
+            points = torch.from_numpy(cloud[pick]).to(self.device)[None]
+            end = self.model(points)
+            rows = decode(end, self.decode_config, depths=self.model.cfg.depths, clouds=[torch.from_numpy(cloud)])[0]
+        if len(rows) == 0:
+            return empty_plan()
+        return finalize_rows(transform_rows(rows, cam_to_world))
+
+
+def shipped_policy(name: str, **kwargs: Any) -> NetworkPolicy:
+    """One of the shipped checkpoints by name (``fgc-hpm``, ...)."""
+    if name not in SHIPPED:
+        raise KeyError(f"no shipped checkpoint named {name!r}; shipped: {', '.join(SHIPPED)}")
+    return NetworkPolicy(policies_dir() / name / "model.pt", name=name, **kwargs)
+
+
+def fgc_hpm(**kwargs: Any) -> NetworkPolicy:
+    return shipped_policy("fgc-hpm", **kwargs)
+
+
+def fgc_fcm(**kwargs: Any) -> NetworkPolicy:
+    return shipped_policy("fgc-fcm", **kwargs)
+
+
+def graspnet_hpm(**kwargs: Any) -> NetworkPolicy:
+    return shipped_policy("graspnet-hpm", **kwargs)
+
+
+def graspnet_fcm(**kwargs: Any) -> NetworkPolicy:
+    return shipped_policy("graspnet-fcm", **kwargs)
