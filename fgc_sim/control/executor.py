@@ -84,10 +84,6 @@ class _PoseChecker:
         return ""
 
 
-def _pose_checker() -> _PoseChecker:
-    return _PoseChecker()
-
-
 class GraspExecutor:
     """Runs grasp attempts in one ``Scene``. Reuse it across attempts: models are built once."""
 
@@ -95,7 +91,7 @@ class GraspExecutor:
         self.scene = scene
         self.config = config
         self.ik_model = robot.robot_only_model()
-        self._checker = _pose_checker()
+        self._checker = _PoseChecker()
         self.contacts = RobotContacts(scene)
         m = scene.model
         self._arm_act = np.array([m.actuator(j).id for j in robot.ARM_JOINTS])
@@ -183,7 +179,8 @@ class GraspExecutor:
         obj = self.scene.objects[target]
         base = Outcome(Reason.SUCCESS, target, obj.asset.object_id, lift_height=rise)
         if target not in self.contacts.held_objects() or rise < cfg.success_lift:
-            base.reason, base.detail = Reason.SLIPPED, f"object rose {rise * 100:.1f} cm and is {'' if target in self.contacts.held_objects() else 'not '}held"
+            still = "still" if target in self.contacts.held_objects() else "no longer"
+            base.reason, base.detail = Reason.SLIPPED, f"object rose {rise * 100:.1f} cm and is {still} held by both pads"
             return base
         if not clutter:
             return base
@@ -205,7 +202,7 @@ class GraspExecutor:
         self._set_gripper(robot.MAX_WIDTH)
         self._dwell(cfg.release_time)
         pos = self.scene.data.xipos[self.scene.objects[target].body_id]
-        if not box.contains(pos - np.array([0.0, 0.0, 0.0])):
+        if not box.contains(pos):
             outcome.reason, outcome.detail = Reason.MISSED_BOX, f"released at {np.round(pos, 3).tolist()}"
         return outcome
 
