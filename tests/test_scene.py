@@ -98,3 +98,12 @@ def test_parked_objects_leave_play():
     scene.drop_objects(np.random.default_rng(0))
     scene.park_object(scene.objects[0])
     assert scene.objects[0] not in scene.active_objects() and len(scene.active_objects()) == 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("folder", ["004_sugar_box", "006_mustard_bottle", "025_mug"])
+def test_ycb_scans_settle_on_the_table(ycb_sample: Path, folder: str):
+    """Real, non-watertight scans: decomposed by CoACD (minutes cold), then dropped like a stand-in."""
+    scene = Scene(load_scene_config("single"), [load_object(ycb_sample / folder)])
+    scene.drop_objects(np.random.default_rng(0))
+    _assert_settled_on_table(scene)
