@@ -1,0 +1,137 @@
+"""CPU latency and training throughput of the grasp networks (fgc_sim.nets).
+
+    python bench/bench_nets.py                         # all models, both presets, 1 thread
+    python bench/bench_nets.py --models fgc --presets cpu --repeats 5 --threads 2
+
+Inference: a synthetic 20,000-point table-top cloud (``fgc_sim.nets.synthetic``) is
+randomly subsampled to the preset's input size (20,000 for ``paper``: all of it; 5,000 for
+``cpu``), then forward (eval, no grad) and decode (objectness, NMS, collision check
+against the full voxelised 20,000-point cloud, top 50). Times are medians over
+``--repeats`` runs after one warm-up. Training: samples/s of forward with labels + loss +
+backward + Adam step on the ``cpu`` preset (labels prepared once, as a data loader would).
+
+Reference: Contact-GraspNet is reported at about 1.5 s per 20,000-point scene here.
+Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from fgc_sim.nets import DecodeConfig, build_model, compute_loss, decode, make_config, prepare_labels
+from fgc_sim.nets.synthetic import box_scene
+
+VARIANTS = {
+    "fgc": ("fgc", True),
+    "fgc_nodepth": ("fgc", False),
+    "baseline": ("baseline", False),
+}
+
+
+def _median_time(fn, repeats: int) -> tuple[float, object]:
+    out = fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, seed: int = 0) -> dict:
+    model, depth_cls = VARIANTS[variant]
+    cfg = make_config(model, preset, depth_cls)
+    torch.manual_seed(seed)
+    net = build_model(cfg).eval()
+    rng = np.random.default_rng(seed)
+    dcfg = DecodeConfig()
+
+    def subsample() -> torch.Tensor:
+        idx = rng.choice(len(cloud), cfg.num_points, replace=len(cloud) < cfg.num_points)
+        return torch.from_numpy(cloud[idx])[None]
+
+    def forward(pts):
+        with torch.no_grad():
+            return net(pts)
+
+    t_sub, pts = _median_time(subsample, repeats)
+    t_fwd, end = _median_time(lambda: forward(pts), repeats)
+    # Untrained weights: make every seed a positive with a valid width, so decode handles
+    # all of them (the worst case for NMS and the collision check).
+    end["objectness"][:, 1] += 100.0
+    end["grasp_width"] = end["grasp_width"].abs() + 0.02
+    t_dec, rows = _median_time(lambda: decode(end, dcfg, depths=cfg.depths, clouds=[cloud]), repeats)
+    return {
+        "model": cfg.name, "params": net.num_parameters(), "points": cfg.num_points, "seeds": cfg.num_seed,
+        "subsample_s": t_sub, "forward_s": t_fwd, "decode_s": t_dec, "total_s": t_sub + t_fwd + t_dec,
+        "rows": len(rows[0]),
+    }
+
+
+def bench_training(variant: str, batch: int, iters: int, seed: int = 0) -> dict:
+    model, depth_cls = VARIANTS[variant]
+    cfg = make_config(model, "cpu", depth_cls)
+    torch.manual_seed(seed)
+    net = build_model(cfg).train()
+    scenes = [box_scene(n_points=cfg.num_points, n_boxes=3, seed=seed + b) for b in range(batch)]
+    labels = [prepare_labels(s.labels) for s in scenes]
+    pts = torch.from_numpy(np.stack([s.cloud for s in scenes]))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+
+    def step():
+        end = net(pts, labels=labels)
+        loss, _ = compute_loss(end)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        return loss.item()
+
+    step()  # warm-up
+    t0 = time.perf_counter()
+    for _ in range(iters):
+        step()
+    sec = time.perf_counter() - t0
+    return {"model": cfg.name, "batch": batch, "iters": iters, "step_s": sec / iters,
+            "samples_per_s": batch * iters / sec}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--models", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--presets", nargs="+", default=["paper", "cpu"], choices=["paper", "cpu"])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--train-batch", type=int, default=2)
+    ap.add_argument("--train-iters", type=int, default=5)
+    ap.add_argument("--no-train", action="store_true")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    cloud = box_scene(n_points=20000, n_boxes=3, seed=0, labels=False).cloud
+
+    print(f"torch {torch.__version__}, {args.threads} thread(s), {platform.processor() or platform.machine()}, "
+          f"repeats {args.repeats} (median)\n")
+    print("| model | params | input pts | seeds | subsample s | forward s | decode s | total s | rows |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for preset in args.presets:
+        for variant in args.models:
+            r = bench_inference(variant, preset, cloud, args.repeats)
+            print(f"| {r['model']} | {r['params']:,} | {r['points']:,} | {r['seeds']} | {r['subsample_s']:.4f} | "
+                  f"{r['forward_s']:.3f} | {r['decode_s']:.3f} | {r['total_s']:.3f} | {r['rows']} |", flush=True)
+    print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
+    if args.no_train:
+        return
+    print("\n| model (training) | batch | s / step | samples / s |")
+    print("|---|---:|---:|---:|")
+    for variant in args.models:
+        r = bench_training(variant, args.train_batch, args.train_iters)
+        print(f"| {r['model']} | {r['batch']} | {r['step_s']:.3f} | {r['samples_per_s']:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,158 @@
+"""PointNet++ single-scale-grouping backbone (4 SA + 2 FP levels), as in votenet / GraspNet.
+
+Each set abstraction (SA) level samples ``npoint`` centres by farthest point sampling,
+groups the first ``nsample`` points within ``radius`` of each (ball query), concatenates
+their xyz offsets (divided by the radius when ``normalize_xyz``) with their features,
+runs a shared MLP (pointwise linear, BN, ReLU) and max-pools over the group. Two feature
+propagation (FP) levels bring the SA4 features back to the SA3 points and then to the SA2
+points by inverse-distance interpolation of the three nearest neighbours, concatenated
+with the skip features and a shared MLP. The SA2 points are the seeds.
+
+Output (``dict`` of tensors):
+
+- ``seed_xyz`` (B, S, 3), ``seed_features`` (B, C, S), ``seed_inds`` (B, S) indices of the
+  seeds in the input cloud;
+- ``sa{k}_xyz`` (B, N_k, 3), ``sa{k}_features`` (B, C_k, N_k), ``sa{k}_inds`` (B, N_k)
+  (indices into the input cloud) for k = 1..4; SA1's are what FGC's local attention
+  module crops.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from fgc_sim.nets import pointops as po
+from fgc_sim.nets.config import NetConfig, SAConfig
+
+
+class PointwiseConv(nn.Module):
+    """A 1x1 convolution over ``(B, C, ...)`` done as one batched matrix product.
+
+    Same maths as ``nn.Conv1d/2d(kernel_size=1)``; on CPU the matrix product is several
+    times faster than the convolution kernels for these shapes, forward and backward.
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, bias: bool = True):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(out_channels, in_channels))
+        self.bias = nn.Parameter(torch.empty(out_channels)) if bias else None
+        bound = 1.0 / in_channels**0.5  # nn.Conv's default initialisation
+        nn.init.kaiming_uniform_(self.weight, a=5**0.5)
+        if self.bias is not None:
+            nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: Tensor) -> Tensor:
+        b, c = x.shape[:2]
+        # bmm with a stride-0 expanded weight: no copies (torch.matmul would transpose and
+        # copy both the input and the output for these shapes).
+        y = torch.bmm(self.weight.expand(b, -1, -1), x.reshape(b, c, -1))
+        if self.bias is not None:
+            y = y + self.bias[:, None]
+        return y.reshape(b, -1, *x.shape[2:])
+
+    def forward_last(self, x: Tensor) -> Tensor:
+        """The same map on channel-last input ``(..., C)``."""
+        return F.linear(x, self.weight, self.bias)
+
+
+class PointwiseBN(nn.BatchNorm1d):
+    """BatchNorm over the channel axis of ``(B, C, ...)`` (any number of trailing axes)."""
+
+    def forward(self, x: Tensor) -> Tensor:
+        b, c = x.shape[:2]
+        return super().forward(x.reshape(b, c, -1)).reshape(x.shape)
+
+    def forward_last(self, x: Tensor) -> Tensor:
+        """The same normalisation on channel-last input ``(..., C)``."""
+        return super().forward(x.reshape(-1, x.shape[-1])).reshape(x.shape)
+
+
+def shared_mlp(channels: Sequence[int], last_act: bool = True) -> nn.Sequential:
+    """Shared (pointwise) MLP with BatchNorm and ReLU: ``channels[0] -> ... -> channels[-1]``.
+
+    Works on ``(B, C, N)`` and ``(B, C, N, K)``. ``last_act=False`` leaves the last layer a
+    plain (biased) linear map.
+    """
+    layers: list[nn.Module] = []
+    for i, (cin, cout) in enumerate(zip(channels[:-1], channels[1:])):
+        last = i == len(channels) - 2
+        if last and not last_act:
+            layers.append(PointwiseConv(cin, cout))
+        else:
+            layers += [PointwiseConv(cin, cout, bias=False), PointwiseBN(cout), nn.ReLU(inplace=True)]
+    return nn.Sequential(*layers)
+
+
+class SetAbstraction(nn.Module):
+    """One SSG set-abstraction level."""
+
+    def __init__(self, cfg: SAConfig, in_features: int, normalize_xyz: bool = True):
+        super().__init__()
+        self.npoint, self.radius, self.nsample = cfg.npoint, cfg.radius, cfg.nsample
+        self.normalize_xyz = normalize_xyz
+        self.mlp = shared_mlp([in_features + 3, *cfg.mlp])
+
+    def forward(self, xyz: Tensor, features: Tensor | None) -> tuple[Tensor, Tensor, Tensor]:
+        inds = po.furthest_point_sample(xyz, self.npoint)
+        new_xyz = po.gather_xyz(xyz, inds)
+        idx = po.ball_query(self.radius, self.nsample, xyz, new_xyz)
+        grouped = po.group_points(xyz.transpose(1, 2).contiguous(), idx) - new_xyz.transpose(1, 2)[..., None]
+        if self.normalize_xyz:
+            grouped = grouped / self.radius
+        if features is not None:
+            grouped = torch.cat([grouped, po.group_points(features, idx)], dim=1)
+        out = self.mlp(grouped).max(dim=3).values  # (B, C, npoint)
+        return new_xyz, out, inds
+
+
+class FeaturePropagation(nn.Module):
+    """Three-NN inverse-distance interpolation onto denser points, skip concat, shared MLP."""
+
+    def __init__(self, in_channels: int, mlp: Sequence[int]):
+        super().__init__()
+        self.mlp = shared_mlp([in_channels, *mlp])
+
+    def forward(self, unknown_xyz: Tensor, known_xyz: Tensor, unknown_features: Tensor | None,
+                known_features: Tensor) -> Tensor:
+        dist, idx = po.three_nn(unknown_xyz, known_xyz)
+        interp = po.three_interpolate(known_features, idx, po.inverse_distance_weights(dist))
+        if unknown_features is not None:
+            interp = torch.cat([interp, unknown_features], dim=1)
+        return self.mlp(interp)
+
+
+class PointNet2Backbone(nn.Module):
+    """SA1..SA4 + FP1 (SA4 -> SA3) + FP2 (-> SA2 = seeds)."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.input_feature_dim = cfg.input_feature_dim
+        widths = [cfg.input_feature_dim] + [s.mlp[-1] for s in cfg.sa]
+        self.sa = nn.ModuleList(
+            SetAbstraction(s, widths[i], cfg.normalize_xyz) for i, s in enumerate(cfg.sa)
+        )
+        self.fp1 = FeaturePropagation(widths[4] + widths[3], cfg.fp_mlps[0])
+        self.fp2 = FeaturePropagation(cfg.fp_mlps[0][-1] + widths[2], cfg.fp_mlps[1])
+
+    def forward(self, points: Tensor) -> dict[str, Tensor]:
+        if points.dim() != 3 or points.shape[-1] != 3 + self.input_feature_dim:
+            raise ValueError(f"points must be (B, N, {3 + self.input_feature_dim}), got {tuple(points.shape)}")
+        xyz = points[..., :3].contiguous()
+        features = points[..., 3:].transpose(1, 2).contiguous() if self.input_feature_dim else None
+        out: dict[str, Tensor] = {}
+        inds_in_input = None
+        for k, sa in enumerate(self.sa, start=1):
+            xyz, features, inds = sa(xyz, features)
+            inds_in_input = inds if inds_in_input is None else inds_in_input.gather(1, inds)
+            out[f"sa{k}_xyz"], out[f"sa{k}_features"], out[f"sa{k}_inds"] = xyz, features, inds_in_input
+        f3 = self.fp1(out["sa3_xyz"], out["sa4_xyz"], out["sa3_features"], out["sa4_features"])
+        f2 = self.fp2(out["sa2_xyz"], out["sa3_xyz"], out["sa2_features"], f3)
+        out["seed_xyz"], out["seed_features"], out["seed_inds"] = out["sa2_xyz"], f2, out["sa2_inds"]
+        return out
+
+
+__all__ = ["FeaturePropagation", "PointNet2Backbone", "PointwiseBN", "PointwiseConv", "SetAbstraction", "shared_mlp"]

@@ -1,0 +1,226 @@
+"""Inference decode: network outputs -> GraspNet 17-float rows (camera frame), NMS, collision, top-k.
+
+Per seed whose objectness argmax is 1 (``fgc_sim.grasp.grasp_row`` layout, object id -1):
+
+- approach = ``-views[top_view]``; in-plane angle = ``k pi / A`` of the angle argmax;
+- with depth classification (FGC): depth class = argmax of the depth logits, score =
+  ``grasp_score[angle, depth]``, width = ``width[depth]``;
+- per-depth heads (baseline, "no depth"): per depth the angle argmax of that depth's
+  logits, its score and width; the depth is the one with the highest such score;
+- width = ``width_scale * w`` (1.2) clamped to ``[0, max_width]`` (0.1); grasps left
+  narrower than ``min_width`` are dropped (a zero-width row is not a grasp, and
+  ``parse_row`` rejects it), height 0.02, translation = the seed, rotation =
+  ``viewpoint_to_matrix(approach, angle)`` (``fgc_sim.grasp.views`` convention).
+
+Then, as the authors' test script does: grasp NMS (0.03 m and 30 degrees, greedy in score
+order), a model-free collision check against the voxelised input cloud, and the top k
+(50) by score.
+
+The collision model is an RG2-sized parallel gripper (numbers of ``assets/ur3_rg2.xml``,
+the same as ``fgc_sim.policies.gripper_check.RG2Geometry``), in the grasp frame (x
+approach, y closing, z height; fingertips at x = depth): two finger boxes x in
+[depth - finger_length, depth], |y| in [w/2, w/2 + finger_thickness], |z| <= h_f/2, and
+the housing behind them; both are extended ``approach_dist`` backwards (the volume swept
+on the final approach, the authors' "shifting" box). A grasp collides when at least
+``collision_points`` (1) voxel points lie in those boxes, or, with ``collision_thresh``
+set, when their count exceeds that fraction of the boxes' volume in voxels (the authors'
+rule; 0.01 is about 2 points for their smaller boxes, about 5 for these). Points between
+the fingers are what is grasped and do not count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, make_rows
+from fgc_sim.nets.config import DEFAULT_DEPTHS
+from fgc_sim.nets.geometry import viewpoint_to_matrix
+
+
+@dataclass(frozen=True)
+class CollisionGripper:
+    """RG2 collision boxes (metres) for the decode-time point-cloud check."""
+
+    finger_length: float = 0.083
+    finger_thickness: float = 0.015
+    finger_height: float = 0.02
+    housing_length: float = 0.13
+    housing_width: float = 0.065
+    housing_height: float = 0.036
+
+
+@dataclass(frozen=True)
+class DecodeConfig:
+    width_scale: float = 1.2
+    max_width: float = 0.1
+    min_width: float = 1e-3
+    height: float = 0.02
+    nms: bool = True
+    nms_translation: float = 0.03
+    nms_rotation_deg: float = 30.0
+    collision: bool = True
+    voxel_size: float = 0.01
+    approach_dist: float = 0.05
+    #: A grasp collides when at least this many voxel points lie in its boxes ...
+    collision_points: int = 1
+    #: ... or, if set, when that count exceeds this fraction of the boxes' volume in voxels
+    #: (the authors' rule: 0.01, which is about 2 points for their smaller boxes).
+    collision_thresh: float | None = None
+    gripper: CollisionGripper = field(default_factory=CollisionGripper)
+    #: Keep the best k after NMS and collision (None: all).
+    top_k: int | None = 50
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def raw_grasps(end: dict[str, Any], depths: Sequence[float] = DEFAULT_DEPTHS,
+               cfg: DecodeConfig | None = None) -> list[np.ndarray]:
+    """Unfiltered rows (n_b, 17) per cloud, one per objectness-positive seed, best first."""
+    cfg = cfg or DecodeConfig()
+    with torch.no_grad():
+        score = end["grasp_score"].float()  # (B, S, A, D)
+        b, s, a, d = score.shape
+        if len(depths) != d:
+            raise ValueError(f"{len(depths)} depth values for {d} depth classes")
+        angle_logits = end["angle_logits"].float()
+        if angle_logits.dim() == 3:  # FGC: classified angle and depth
+            ang = angle_logits.argmax(dim=2)  # (B, S)
+            dep = end["depth_logits"].argmax(dim=2)
+            sc = score.gather(2, ang[..., None, None].expand(b, s, 1, d))[:, :, 0]  # (B, S, D)
+            sc = sc.gather(2, dep[..., None])[..., 0]
+            width = end["grasp_width"].float().gather(2, dep[..., None])[..., 0]
+        else:  # per-depth heads: the best depth cylinder wins
+            ang_d = angle_logits.argmax(dim=2)  # (B, S, D)
+            sc_d = score.gather(2, ang_d[:, :, None])[:, :, 0]  # (B, S, D)
+            w_d = end["grasp_width"].float().gather(2, ang_d[:, :, None])[:, :, 0]
+            sc, dep = sc_d.max(dim=2)
+            ang = ang_d.gather(2, dep[..., None])[..., 0]
+            width = w_d.gather(2, dep[..., None])[..., 0]
+        width = (cfg.width_scale * width).clamp(0.0, cfg.max_width)
+        angle = ang.float() * (np.pi / a)
+        rot = viewpoint_to_matrix(end["approach"].float(), angle)  # (B, S, 3, 3)
+        keep = (end["objectness"].argmax(dim=1) == 1) & (width >= cfg.min_width) & torch.isfinite(sc)
+        depth_val = torch.as_tensor(depths, dtype=torch.float64)[dep.cpu()]
+        out = []
+        for i in range(b):
+            k = keep[i].cpu()
+            rows = make_rows(rot[i].cpu().double().numpy()[k], end["seed_xyz"][i].cpu().double().numpy()[k],
+                             width[i].cpu().double().numpy()[k], depth_val[i].numpy()[k],
+                             sc[i].cpu().double().numpy()[k], heights=cfg.height)
+            out.append(rows[np.argsort(-rows[:, SCORE], kind="stable")])
+        return out
+
+
+def grasp_nms(rows: np.ndarray, translation: float = 0.03, rotation_deg: float = 30.0) -> np.ndarray:
+    """Indices of rows kept by greedy grasp NMS, best score first.
+
+    In descending score order (stable), a grasp is dropped when a kept one is both
+    closer than ``translation`` (centre distance) and closer than ``rotation_deg``
+    (geodesic angle ``arccos((tr(R1 R2^T) - 1) / 2)``). Only kept grasps ever compare
+    against the rest, so memory stays O(n).
+    """
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    n = len(rows)
+    order = np.argsort(-rows[:, SCORE], kind="stable")
+    t = rows[order][:, TRANSLATION]
+    r = rows[order][:, ROTATION]  # (n, 9): tr(R_i R_j^T) = r_i . r_j
+    t2 = translation**2
+    cos_thr = np.cos(np.deg2rad(rotation_deg))
+    removed = np.zeros(n, dtype=bool)
+    keep = []
+    for i in range(n):
+        if removed[i]:
+            continue
+        keep.append(i)
+        rest = slice(i + 1, n)
+        dt = t[rest] - t[i]
+        close = (dt * dt).sum(1) < t2
+        if close.any():
+            cos = (r[rest] @ r[i] - 1.0) / 2.0
+            removed[rest] |= close & (np.clip(cos, -1.0, 1.0) > cos_thr)
+    return order[np.asarray(keep, dtype=np.int64)]
+
+
+def voxelize(points: np.ndarray | Tensor, voxel: float) -> Tensor:
+    """Centroids of the occupied ``voxel``-sized cells of a cloud (M, 3), float32 tensor."""
+    p = torch.as_tensor(points, dtype=torch.float32).reshape(-1, 3)
+    if len(p) == 0 or voxel <= 0:
+        return p
+    key = torch.floor((p - p.min(0).values) / voxel).long()
+    _, inv = torch.unique(key, dim=0, return_inverse=True)
+    n = int(inv.max()) + 1
+    sums = torch.zeros(n, 3).index_add_(0, inv, p)
+    counts = torch.bincount(inv, minlength=n).clamp_min(1)
+    return sums / counts[:, None]
+
+
+def collision_mask(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None,
+                   max_pairs: int = 2_000_000) -> np.ndarray:
+    """Which rows (n,) collide with the voxelised ``cloud`` (camera frame, like the rows)."""
+    cfg = cfg or DecodeConfig()
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    n = len(rows)
+    out = np.zeros(n, dtype=bool)
+    pts = voxelize(cloud, cfg.voxel_size)
+    if n == 0 or len(pts) == 0:
+        return out
+    g = cfg.gripper
+    rot = torch.as_tensor(rows[:, ROTATION].reshape(n, 3, 3), dtype=torch.float32)
+    ctr = torch.as_tensor(rows[:, TRANSLATION], dtype=torch.float32)
+    half_w = torch.as_tensor(rows[:, 1] / 2, dtype=torch.float32)[:, None]
+    tip = torch.as_tensor(rows[:, 3], dtype=torch.float32)[:, None]
+    back = cfg.approach_dist
+    capacity = 0.0
+    if cfg.collision_thresh is not None:
+        fingers = 2 * (g.finger_length + back) * g.finger_thickness * g.finger_height
+        housing = (g.housing_length + back) * g.housing_width * g.housing_height
+        capacity = (fingers + housing) / max(cfg.voxel_size, 1e-6) ** 3
+    step = max(1, max_pairs // len(pts))
+    for a in range(0, n, step):
+        sl = slice(a, min(n, a + step))
+        rel = pts[None] - ctr[sl, None]  # (k, M, 3)
+        loc = torch.bmm(rel, rot[sl])  # grasp-frame coordinates
+        x, y, z = loc[..., 0], loc[..., 1].abs(), loc[..., 2].abs()
+        d, hw = tip[sl], half_w[sl]
+        finger = ((x <= d) & (x >= d - g.finger_length - back) & (y >= hw) & (y <= hw + g.finger_thickness)
+                  & (z <= g.finger_height / 2))
+        hx = d - g.finger_length
+        housing = ((x <= hx) & (x >= hx - g.housing_length - back) & (y <= g.housing_width / 2)
+                   & (z <= g.housing_height / 2))
+        hits = (finger | housing).sum(dim=1)
+        if cfg.collision_thresh is None:
+            out[sl] = (hits >= cfg.collision_points).numpy()
+        else:
+            out[sl] = (hits > cfg.collision_thresh * capacity).numpy()
+    return out
+
+
+def decode(end: dict[str, Any], cfg: DecodeConfig | None = None, depths: Sequence[float] = DEFAULT_DEPTHS,
+           clouds: Sequence[np.ndarray | Tensor] | None = None) -> list[np.ndarray]:
+    """Rows (k_b, 17) per cloud in the camera frame, best first, after NMS / collision / top-k.
+
+    ``clouds`` (one (N, 3) per batch element) are what the collision check tests; the
+    default is the network's input cloud ``end["input_xyz"]``.
+    """
+    cfg = cfg or DecodeConfig()
+    out = []
+    for i, rows in enumerate(raw_grasps(end, depths, cfg)):
+        if cfg.nms and len(rows):
+            rows = rows[grasp_nms(rows, cfg.nms_translation, cfg.nms_rotation_deg)]
+        if cfg.collision and len(rows):
+            cloud = clouds[i] if clouds is not None else end["input_xyz"][i].detach().cpu()
+            rows = rows[~collision_mask(rows, cloud, cfg)]
+        if cfg.top_k is not None:
+            rows = rows[: cfg.top_k]
+        out.append(rows)
+    return out
+
+
+__all__ = ["CollisionGripper", "DecodeConfig", "collision_mask", "decode", "grasp_nms", "raw_grasps", "voxelize"]

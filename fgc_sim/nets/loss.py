@@ -1,0 +1,153 @@
+"""The joint loss of FGC-GraspNet (paper Sec. IV-D) and the baseline's variant of it.
+
+With m_i = 1 for seeds whose target objectness is 1 and "masked mean" = sum over the
+entries of positive seeds / their number:
+
+- L_pre = w_obj * CE(objectness) (mean over all seeds)
+          + w_view * masked mean over (seed, view) of L_reg(view score);
+- L_post = w_score * masked mean over (seed, 48 entries) of L_reg(score)
+           + w_angle * masked mean CE(angle) + w_depth * masked mean CE(depth)
+           + alpha * masked mean over (seed, depth) of L_reg((width - target) / width_scale);
+- L = L_pre + beta * L_post, beta = 0.3, alpha = 0.2 (the paper).
+
+Models without depth classification (the baseline, "Ours (no depth)") have per-depth
+angle logits and widths: the angle CE runs over (seed, depth) with target ``argmax_a``
+of that depth's scores, the width is read at that target angle, and there is no depth
+term. ``score_entries="best_angle"`` regresses only the score at each depth's target
+angle, as Fang et al.'s baseline does; the default regresses all 48 (the paper).
+
+``LossConfig.authors_code()`` gives the weights of the released FGC code instead
+(objectness + 3 view + 0.2 (score + angle + depth + 0.2 width Huber)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    objectness_weight: float = 1.0
+    view_weight: float = 1.0
+    #: Weight of L_post.
+    beta: float = 0.3
+    score_weight: float = 1.0
+    angle_weight: float = 1.0
+    depth_weight: float = 1.0
+    #: Weight of the width term inside L_post.
+    alpha: float = 0.2
+    #: ``"mse"`` or ``"huber"`` (smooth L1, delta 1) for view and score regression.
+    regression: str = "mse"
+    #: ``"huber"`` or ``"mse"`` on (width error / width_scale), like the authors' code.
+    width_regression: str = "huber"
+    width_scale: float = 0.1
+    #: ``"all"`` (48 entries, the paper) or ``"best_angle"`` (per depth, at the target angle).
+    score_entries: str = "all"
+    #: If set, the angle / depth / width terms also need the seed's best score above it
+    #: (the baseline's graspable mask); None trains them on every positive seed (FGC).
+    graspable_threshold: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.regression not in ("mse", "huber") or self.width_regression not in ("mse", "huber"):
+            raise ValueError("regression losses are 'mse' or 'huber'")
+        if self.score_entries not in ("all", "best_angle"):
+            raise ValueError("score_entries is 'all' or 'best_angle'")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def authors_code() -> LossConfig:
+        return LossConfig(view_weight=3.0, beta=0.2, alpha=0.2)
+
+
+def _reg(pred: Tensor, target: Tensor, kind: str) -> Tensor:
+    if kind == "mse":
+        return (pred - target) ** 2
+    return F.smooth_l1_loss(pred, target, reduction="none", beta=1.0)
+
+
+def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
+    m = mask.to(x.dtype).expand_as(x)
+    return (x * m).sum() / m.sum().clamp_min(1.0)
+
+
+def _accuracy(correct: Tensor, mask: Tensor) -> float | None:
+    mask = mask.expand_as(correct)
+    n = int(mask.sum())
+    return float(correct[mask].float().mean()) if n else None
+
+
+def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Tensor, dict[str, float]]:
+    """Total loss and a dict of detached terms / accuracies for logging.
+
+    ``end`` is a forward output computed with ``labels`` (so it has ``end["targets"]``).
+    """
+    cfg = cfg or LossConfig()
+    if "targets" not in end:
+        raise KeyError("forward the model with labels=... to get targets for the loss")
+    t = end["targets"]
+    obj_t = t["objectness"]  # (B, S)
+    pos = obj_t > 0
+
+    obj_loss = F.cross_entropy(end["objectness"], obj_t)
+    view_loss = _masked_mean(_reg(end["view_score"], t["view_score"], cfg.regression), pos[..., None])
+    l_pre = cfg.objectness_weight * obj_loss + cfg.view_weight * view_loss
+
+    score_t = t["score"]  # (B, S, A, D)
+    best = score_t.flatten(2).amax(dim=2)
+    cls_mask = pos if cfg.graspable_threshold is None else pos & (best > cfg.graspable_threshold)
+    per_depth = end["angle_logits"].dim() == 4
+    target_angle_d = score_t.argmax(dim=2)  # (B, S, D) best angle per depth
+    if cfg.score_entries == "all":
+        score_loss = _masked_mean(_reg(end["grasp_score"], score_t, cfg.regression), pos[..., None, None])
+    else:
+        idx = target_angle_d[:, :, None]
+        pred = end["grasp_score"].gather(2, idx)[:, :, 0]
+        score_loss = _masked_mean(_reg(pred, score_t.gather(2, idx)[:, :, 0], cfg.regression), pos[..., None])
+
+    stats: dict[str, float] = {}
+    if per_depth:
+        logits = end["angle_logits"]  # (B, S, A, D)
+        angle_loss = _masked_mean(F.cross_entropy(logits.permute(0, 2, 1, 3), target_angle_d, reduction="none"),
+                                  cls_mask[..., None])
+        width_pred = end["grasp_width"].gather(2, target_angle_d[:, :, None])[:, :, 0]  # (B, S, D)
+        depth_loss = torch.zeros((), device=obj_loss.device)
+        angle_acc = _accuracy(logits.argmax(dim=2) == target_angle_d, cls_mask[..., None])
+        depth_acc = None
+    else:
+        logits = end["angle_logits"]  # (B, S, A)
+        angle_loss = _masked_mean(F.cross_entropy(logits.transpose(1, 2), t["angle"], reduction="none"), cls_mask)
+        depth_loss = _masked_mean(
+            F.cross_entropy(end["depth_logits"].transpose(1, 2), t["depth"], reduction="none"), cls_mask)
+        width_pred = end["grasp_width"]  # (B, S, D)
+        angle_acc = _accuracy(logits.argmax(dim=2) == t["angle"], cls_mask)
+        depth_acc = _accuracy(end["depth_logits"].argmax(dim=2) == t["depth"], cls_mask)
+    width_err = (width_pred - t["width"]) / cfg.width_scale
+    width_loss = _masked_mean(_reg(width_err, torch.zeros_like(width_err), cfg.width_regression), cls_mask[..., None])
+
+    l_post = (cfg.score_weight * score_loss + cfg.angle_weight * angle_loss + cfg.depth_weight * depth_loss
+              + cfg.alpha * width_loss)
+    loss = l_pre + cfg.beta * l_post
+
+    with torch.no_grad():
+        obj_pred = end["objectness"].argmax(dim=1)
+        stats.update(
+            loss=float(loss), l_pre=float(l_pre), l_post=float(l_post), objectness=float(obj_loss),
+            view=float(view_loss), score=float(score_loss), angle=float(angle_loss), depth=float(depth_loss),
+            width=float(width_loss), objectness_acc=float((obj_pred == obj_t).float().mean()),
+            positive_fraction=float(pos.float().mean()),
+        )
+        if angle_acc is not None:
+            stats["angle_acc"] = angle_acc
+        if depth_acc is not None:
+            stats["depth_acc"] = depth_acc
+    return loss, stats
+
+
+__all__ = ["LossConfig", "compute_loss"]

@@ -1,0 +1,150 @@
+"""The two-stage grasp network shared by FGC-GraspNet, its ablation and the GraspNet baseline.
+
+Stage 1: PointNet++ backbone -> seeds -> ``ApproachNet`` (objectness + view scores); the
+top view of each seed gives an approach and its template frame (in-plane angle 0).
+Stage 2: ``CloudCrop`` around each seed in that frame -> ``OperationNet``.
+
+During training (``labels`` given) the targets are matched to the seeds between the two
+stages (``fgc_sim.nets.targets``), and the crop is centred on the matched label point in
+the label's own view frame, as GraspNet trains; at inference the crop is centred on the
+seed in the predicted template frame.
+
+Forward output (``dict``), B clouds, S seeds, V views, A angles, D depths:
+
+=====================  ================  ==================================================
+key                    shape             meaning
+=====================  ================  ==================================================
+``objectness``         (B, 2, S)         logits (class 1 = on an object)
+``view_score``         (B, S, V)         predicted best score per template view
+``top_view``           (B, S) long       argmax view
+``approach``           (B, S, 3)         ``-views[top_view]`` (camera frame)
+``view_rot``           (B, S, 3, 3)      template frame of the top view (angle 0)
+``grasp_score``        (B, S, A, D)      score per (angle, depth)
+``angle_logits``       (B, S, A)         FGC; (B, S, A, D) per depth without depth classes
+``depth_logits``       (B, S, D)         only with depth classification
+``grasp_width``        (B, S, D)         FGC (metres); (B, S, A, D) without depth classes
+``crop_center``        (B, S, 3)         centre the crop used
+``crop_rot``           (B, S, 3, 3)      frame the crop used
+``seed_xyz``           (B, S, 3)         seeds (grasp centres at inference)
+``seed_inds``          (B, S) long       seeds' indices in the input cloud
+``seed_features``      (B, C, S)
+``sa1_xyz`` ...        see backbone      backbone levels (``sa{1..4}_xyz/_features/_inds``)
+``input_xyz``          (B, N, 3)         the input cloud
+``targets``            dict              only when ``labels`` are passed (targets.py keys)
+=====================  ================  ==================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from fgc_sim.nets.backbone import PointNet2Backbone
+from fgc_sim.nets.config import NetConfig
+from fgc_sim.nets.geometry import approach_frames, template_views
+from fgc_sim.nets.heads import ApproachNet, CloudCrop, OperationNet
+from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS, CloudLabels, PreparedLabels, batch_targets
+
+
+class GraspNetwork(nn.Module):
+    """Config-driven two-stage network (see the module docstring for its outputs)."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.backbone = PointNet2Backbone(cfg)
+        self.approach_net = ApproachNet(cfg.seed_feature_dim, cfg.num_view, cfg.approach_hidden)
+        src_dim = cfg.sa[0].mlp[-1] if cfg.crop.source == "sa1" else 0
+        self.crop = CloudCrop(cfg.crop, src_dim)
+        a, d = cfg.num_angle, cfg.num_depth
+        out = a * d + a + d + d if cfg.depth_classification else 3 * a
+        self.operation = OperationNet(self.crop.out_dim, cfg.operation_mlp, out)
+        self.register_buffer("views", template_views(cfg.num_view), persistent=False)
+        self.match_radius = DEFAULT_MATCH_RADIUS
+
+    # -- stages --------------------------------------------------------------------------
+
+    def stage1(self, points: Tensor) -> dict[str, Any]:
+        end = self.backbone(points)
+        end["input_xyz"] = points[..., :3]
+        objectness, view_score = self.approach_net(end["seed_features"])
+        top_score, top_view = view_score.max(dim=2)
+        approach = -self.views[top_view]
+        end.update(objectness=objectness, view_score=view_score, top_view=top_view,
+                   top_view_score=top_score, approach=approach, view_rot=approach_frames(approach))
+        return end
+
+    def stage2(self, end: dict[str, Any], centres: Tensor, rot: Tensor) -> dict[str, Any]:
+        cfg = self.cfg
+        if cfg.crop.source == "sa1":
+            xyz, feats = end["sa1_xyz"], end["sa1_features"]
+        else:
+            xyz, feats = end["input_xyz"].contiguous(), None
+        x = self.operation(self.crop(centres, rot, xyz, feats))  # (B, out, S, H)
+        b, _, s, _ = x.shape
+        a, d = cfg.num_angle, cfg.num_depth
+        if cfg.depth_classification:
+            x = x[..., 0]  # (B, out, S)
+            end["grasp_score"] = x[:, : a * d].reshape(b, a, d, s).permute(0, 3, 1, 2)
+            end["angle_logits"] = x[:, a * d: a * d + a].transpose(1, 2)
+            end["grasp_width"] = x[:, a * d + a: a * d + a + d].transpose(1, 2)
+            end["depth_logits"] = x[:, a * d + a + d:].transpose(1, 2)
+        else:
+            end["grasp_score"] = x[:, :a].permute(0, 2, 1, 3)  # (B, S, A, D)
+            end["angle_logits"] = x[:, a: 2 * a].permute(0, 2, 1, 3)
+            end["grasp_width"] = x[:, 2 * a:].permute(0, 2, 1, 3)
+        end["crop_center"], end["crop_rot"] = centres, rot
+        return end
+
+    def forward(self, points: Tensor,
+                labels: Sequence[CloudLabels | PreparedLabels] | None = None) -> dict[str, Any]:
+        """``points`` (B, N, 3 + input_feature_dim) in the camera frame; ``labels`` for training."""
+        end = self.stage1(points)
+        if labels is None:
+            return self.stage2(end, end["seed_xyz"], end["view_rot"])
+        tg = batch_targets(labels, end["seed_xyz"], end["seed_inds"], end["top_view"],
+                           self.cfg.num_angle, self.cfg.num_depth, self.match_radius)
+        end["targets"] = tg
+        return self.stage2(end, tg["crop_center"], tg["crop_rot"])
+
+    # -- bookkeeping ---------------------------------------------------------------------
+
+    def num_parameters(self) -> int:
+        return sum(p.numel() for p in self.parameters())
+
+    def parameter_counts(self) -> dict[str, int]:
+        parts = {"backbone": self.backbone, "approach": self.approach_net, "crop": self.crop,
+                 "operation": self.operation}
+        out = {k: sum(p.numel() for p in m.parameters()) for k, m in parts.items()}
+        out["total"] = self.num_parameters()
+        return out
+
+    def checkpoint(self, **extra: Any) -> dict[str, Any]:
+        """A ``torch.save``-able dict: config, weights and ``extra``."""
+        return {"config": self.cfg.to_dict(), "state_dict": self.state_dict(), **extra}
+
+
+def build_model(cfg: NetConfig) -> GraspNetwork:
+    """The network class for ``cfg.model`` (``FGCGraspNet`` or ``GraspNetBaseline``)."""
+    if cfg.model == "baseline":
+        from fgc_sim.nets.graspnet_baseline import GraspNetBaseline
+
+        return GraspNetBaseline(cfg)
+    from fgc_sim.nets.fgc_graspnet import FGCGraspNet
+
+    return FGCGraspNet(cfg)
+
+
+def load_checkpoint(ckpt: dict[str, Any] | str, map_location: str | torch.device = "cpu") -> GraspNetwork:
+    """Rebuild a network from ``GraspNetwork.checkpoint()`` output (or a file holding it)."""
+    if not isinstance(ckpt, dict):
+        ckpt = torch.load(ckpt, map_location=map_location, weights_only=True)
+    model = build_model(NetConfig.from_dict(ckpt["config"]))
+    model.load_state_dict(ckpt["state_dict"])
+    return model
+
+
+__all__ = ["GraspNetwork", "build_model", "load_checkpoint"]

@@ -1,0 +1,280 @@
+"""Training targets for one cloud from grasp labels (GraspNet / FGC-GraspNet style).
+
+Inputs (plain tensors; the dataset code produces them):
+
+- the network's input cloud ``(N, 3)`` in the camera frame, and ``object_index`` ``(N,)``:
+  the object each point belongs to (``-1`` for table / background);
+- per object an ``ObjectGraspLabels``: its label grasp points ``(Np, 3)`` in the camera
+  frame, the score table ``(Np, V, A, D)`` (<= 0 means no grasp), widths ``(Np, V, A, D)``
+  and the object-to-camera rotation ``(3, 3)`` (optionally a collision mask).
+
+**The view frame change.** Label views are defined in the object frame: view ``u`` of a
+label point is the grasp with approach ``-views[u]`` *in object coordinates* and in-plane
+angle ``a`` measured from that view's frame ``T[u] = approach_frames(-views[u])``. Once
+the object is posed with rotation ``R`` the same grasp, in the camera frame, is
+``R T[u] Rx(angle_a)``: its approach is ``-R views[u]``, which in general is none of the
+camera-frame template views, and its angle-0 frame ``R T[u]`` is not the template frame of
+any camera view either. The network predicts camera-frame template views. So, as GraspNet
+does, ``prepare_labels`` precomputes per object ``view_map[v]`` = the object view ``u``
+whose rotated direction ``R views[u]`` is nearest to camera template view ``v``; the view
+score target of template view ``v`` is the label's at ``u``, and when the predicted top
+view is ``v`` the 12 x 4 table at ``u`` is the target. During training the crop is then
+taken in the *label's* frame ``R T[u]`` (centred on the matched label point), so the angle
+classes the RD-head learns are angles relative to the crop frame; at inference the crop
+frame is the camera template frame ``T[v]`` and decoding applies ``Rx(angle)`` to that
+same frame, so the two agree (up to the ~6 degree spacing of the views).
+
+Per seed (``seed_targets``):
+
+- the nearest label point of the seed's own object; objectness 1 when the seed lies on a
+  labelled object and that point is within ``match_radius`` (else 0 and all other
+  targets 0);
+- view scores ``(V,)`` = per camera view, the max over (angle, depth) of the mapped view;
+- at the predicted top view: the score table ``(A, D)``, the angle target
+  ``argmax_a max_d``, the depth target ``argmax_d max_a``, the width target per depth at
+  that depth's best angle ``(D,)``, plus the widths table ``(A, D)`` for per-depth heads.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from fgc_sim.nets.geometry import approach_frames, template_views
+from fgc_sim.nets.pointops import square_distance
+
+#: A seed farther than this from every label point of its object is background (m).
+DEFAULT_MATCH_RADIUS = 0.01
+#: Label widths above this are not trained on (GraspNet's GRASP_MAX_WIDTH).
+DEFAULT_MAX_WIDTH = 0.1
+#: (seed, label point) pairs per chunk of the nearest-point search.
+_PAIR_BUDGET = 2_000_000
+
+
+@dataclass
+class ObjectGraspLabels:
+    """One object's labels, grasp points already in the camera frame."""
+
+    points: Tensor  # (Np, 3)
+    scores: Tensor  # (Np, V, A, D); <= 0: no grasp
+    widths: Tensor  # (Np, V, A, D) metres
+    rotation: Tensor  # (3, 3) object-to-camera rotation
+    collision: Tensor | None = None  # (Np, V, A, D) bool, e.g. scene collisions
+
+
+@dataclass
+class CloudLabels:
+    """Labels of one input cloud: per-point object index and the objects' labels."""
+
+    object_index: Tensor  # (N,) long, -1 = background
+    objects: list[ObjectGraspLabels]
+
+
+@dataclass
+class PreparedLabels:
+    """``CloudLabels`` flattened over objects, with the camera-view remapping precomputed."""
+
+    object_index: Tensor  # (N,) long
+    points: Tensor  # (M, 3) float32
+    point_object: Tensor  # (M,) long
+    scores: Tensor  # (M, V, A, D) cleaned (0 = no grasp), object view order
+    widths: Tensor  # (M, V, A, D)
+    view_max: Tensor  # (M, V) float32: max over (A, D), object view order
+    view_map: Tensor  # (n_obj, V) long: camera template view -> object view
+    rotations: Tensor  # (n_obj, 3, 3)
+
+    def to(self, device: torch.device | str) -> PreparedLabels:
+        return PreparedLabels(**{k: getattr(self, k).to(device) for k in self.__dataclass_fields__})
+
+
+def view_map_for_rotation(rotation: Tensor, views: Tensor) -> Tensor:
+    """``(V,)``: for each template view v, the view u with ``rotation @ views[u]`` nearest to it."""
+    rotated = views @ rotation.to(views.dtype).T  # (V, 3): R views[u]
+    return torch.argmax(views @ rotated.T, dim=1)  # max cosine = nearest on the sphere
+
+
+def prepare_labels(labels: CloudLabels, num_view: int | None = None,
+                   max_width: float = DEFAULT_MAX_WIDTH) -> PreparedLabels:
+    """Concatenate the objects' labels, clean the scores and precompute view maps.
+
+    Scores become 0 where <= 0, where the width exceeds ``max_width`` and where the
+    collision mask is set. Objects without label points are allowed (they get no
+    positive seeds).
+    """
+    objs = labels.objects
+    dev = labels.object_index.device
+    if num_view is None:
+        num_view = objs[0].scores.shape[1] if objs else 300
+    views = template_views(num_view, device=dev)
+    pts, owner, scores, widths, vmax, vmap, rots = [], [], [], [], [], [], []
+    for k, o in enumerate(objs):
+        if o.scores.shape[:1] != o.points.shape[:1] or o.scores.shape != o.widths.shape:
+            raise ValueError(f"object {k}: points {tuple(o.points.shape)}, scores {tuple(o.scores.shape)}, "
+                             f"widths {tuple(o.widths.shape)} do not match")
+        if o.scores.shape[1] != num_view:
+            raise ValueError(f"object {k}: {o.scores.shape[1]} views, expected {num_view}")
+        s = o.scores
+        ok = (s > 0) & (o.widths <= max_width)
+        if o.collision is not None:
+            ok &= ~o.collision.to(torch.bool)
+        s = torch.where(ok, s, torch.zeros((), dtype=s.dtype, device=s.device))
+        rot = torch.as_tensor(o.rotation, dtype=torch.float32, device=dev)
+        pts.append(o.points.to(torch.float32))
+        owner.append(torch.full((len(o.points),), k, dtype=torch.long, device=dev))
+        scores.append(s)
+        widths.append(o.widths)
+        vmax.append(s.flatten(2).amax(dim=2).to(torch.float32))
+        vmap.append(view_map_for_rotation(rot, views))
+        rots.append(rot)
+    if not objs:
+        empty_table = torch.zeros(0, num_view, 1, 1, device=dev)
+        return PreparedLabels(
+            object_index=labels.object_index.long(), points=torch.zeros(0, 3, device=dev),
+            point_object=torch.zeros(0, dtype=torch.long, device=dev), scores=empty_table, widths=empty_table,
+            view_max=torch.zeros(0, num_view, device=dev), view_map=torch.zeros(0, num_view, dtype=torch.long, device=dev),
+            rotations=torch.zeros(0, 3, 3, device=dev))
+    return PreparedLabels(
+        object_index=labels.object_index.long(),
+        points=torch.cat(pts),
+        point_object=torch.cat(owner),
+        scores=torch.cat(scores),
+        widths=torch.cat(widths),
+        view_max=torch.cat(vmax),
+        view_map=torch.stack(vmap),
+        rotations=torch.stack(rots),
+    )
+
+
+def seed_targets(labels: PreparedLabels, seed_xyz: Tensor, seed_inds: Tensor, top_view: Tensor,
+                 num_angle: int, num_depth: int, match_radius: float = DEFAULT_MATCH_RADIUS) -> dict[str, Tensor]:
+    """Targets for the S seeds of one cloud; see the module docstring. All outputs are detached.
+
+    Returns ``objectness`` (S,) long, ``view_score`` (S, V), ``score`` (S, A, D),
+    ``width_table`` (S, A, D), ``angle`` (S,) long, ``depth`` (S,) long, ``width`` (S, D),
+    ``crop_center`` (S, 3), ``crop_rot`` (S, 3, 3), ``match_dist`` (S,) and
+    ``label_view`` (S,) (the object-frame view of the mapped top view, -1 for background).
+    """
+    with torch.no_grad():
+        dev = seed_xyz.device
+        s_n = seed_xyz.shape[0]
+        views = template_views(labels.view_map.shape[1], device=dev)
+        frames = approach_frames(-views)  # (V, 3, 3) template frames at angle 0
+        seed_obj = labels.object_index[seed_inds]
+        n_views = views.shape[0]
+        if labels.points.shape[0] == 0:
+            m = torch.zeros(s_n, dtype=torch.long, device=dev)
+            dist = torch.full((s_n,), float("inf"), device=dev)
+        else:
+            best = torch.empty(s_n, device=dev)
+            m = torch.empty(s_n, dtype=torch.long, device=dev)
+            step = max(1, _PAIR_BUDGET // labels.points.shape[0])
+            for a in range(0, s_n, step):
+                sl = slice(a, min(s_n, a + step))
+                d2 = square_distance(seed_xyz[None, sl].float(), labels.points[None])[0]  # (s, M)
+                same = seed_obj[sl, None] == labels.point_object[None, :]
+                best[sl], m[sl] = torch.where(same, d2, torch.full_like(d2, float("inf"))).min(dim=1)
+            dist = best.sqrt()
+        pos = (seed_obj >= 0) & torch.isfinite(dist) & (dist < match_radius)
+        m = torch.where(pos, m, torch.zeros_like(m))
+        if labels.points.shape[0] == 0:
+            zeros = torch.zeros
+            return {
+                "objectness": zeros(s_n, dtype=torch.long, device=dev),
+                "view_score": zeros(s_n, n_views, device=dev),
+                "score": zeros(s_n, num_angle, num_depth, device=dev),
+                "width_table": zeros(s_n, num_angle, num_depth, device=dev),
+                "angle": zeros(s_n, dtype=torch.long, device=dev),
+                "depth": zeros(s_n, dtype=torch.long, device=dev),
+                "width": zeros(s_n, num_depth, device=dev),
+                "crop_center": seed_xyz.detach().clone(),
+                "crop_rot": frames[top_view],
+                "match_dist": dist,
+                "label_view": torch.full((s_n,), -1, dtype=torch.long, device=dev),
+            }
+        obj = labels.point_object[m]
+        vmap = labels.view_map[obj]  # (S, V)
+        view_score = labels.view_max[m].gather(1, vmap)
+        u = vmap.gather(1, top_view[:, None])[:, 0]
+        table = labels.scores[m, u].to(torch.float32)  # (S, A, D)
+        wtab = labels.widths[m, u].to(torch.float32)
+        if table.shape[1:] != (num_angle, num_depth):
+            raise ValueError(f"label tables are {tuple(table.shape[1:])}, network expects {(num_angle, num_depth)}")
+        angle = table.amax(dim=2).argmax(dim=1)
+        depth = table.amax(dim=1).argmax(dim=1)
+        best_a = table.argmax(dim=1)  # (S, D): best angle per depth
+        width = wtab.gather(1, best_a[:, None])[:, 0]
+        crop_rot = torch.where(pos[:, None, None], labels.rotations[obj] @ frames[u], frames[top_view])
+        crop_center = torch.where(pos[:, None], labels.points[m], seed_xyz.detach().float())
+        f = pos.to(torch.float32)
+        return {
+            "objectness": pos.long(),
+            "view_score": view_score * f[:, None],
+            "score": table * f[:, None, None],
+            "width_table": wtab * f[:, None, None],
+            "angle": angle * pos,
+            "depth": depth * pos,
+            "width": width * f[:, None],
+            "crop_center": crop_center,
+            "crop_rot": crop_rot,
+            "match_dist": dist,
+            "label_view": torch.where(pos, u, torch.full_like(u, -1)),
+        }
+
+
+def batch_targets(labels: Sequence[CloudLabels | PreparedLabels], seed_xyz: Tensor, seed_inds: Tensor,
+                  top_view: Tensor, num_angle: int, num_depth: int,
+                  match_radius: float = DEFAULT_MATCH_RADIUS) -> dict[str, Tensor]:
+    """``seed_targets`` for each cloud of a batch, stacked to ``(B, S, ...)``."""
+    if len(labels) != seed_xyz.shape[0]:
+        raise ValueError(f"{len(labels)} label sets for a batch of {seed_xyz.shape[0]} clouds")
+    per = []
+    for b, lab in enumerate(labels):
+        if isinstance(lab, CloudLabels):
+            lab = prepare_labels(lab)
+        if lab.points.device != seed_xyz.device:
+            lab = lab.to(seed_xyz.device)
+        per.append(seed_targets(lab, seed_xyz[b], seed_inds[b], top_view[b], num_angle, num_depth, match_radius))
+    return {k: torch.stack([p[k] for p in per]) for k in per[0]}
+
+
+def object_labels_to_camera(labels: Any, pose: np.ndarray, metric: str = "hpm",
+                            collision: np.ndarray | None = None,
+                            point_subset: np.ndarray | None = None) -> ObjectGraspLabels:
+    """``ObjectGraspLabels`` from an ``fgc_sim.grasp.labels.ObjectLabels`` posed by ``pose``.
+
+    ``pose`` is the 4x4 object-to-camera transform; ``metric`` picks ``"hpm"`` (FGC) or
+    ``"fcm"``; ``collision`` (Np, V, A, D), e.g. from ``scene_collision_labels``, is
+    combined with the object's own collision flags; ``point_subset`` selects label points.
+    """
+    pose = np.asarray(pose, dtype=np.float64)
+    sel = slice(None) if point_subset is None else np.asarray(point_subset)
+    pts = np.asarray(labels.points, dtype=np.float64)[sel] @ pose[:3, :3].T + pose[:3, 3]
+    coll = np.asarray(labels.collision)[sel]
+    if collision is not None:
+        coll = coll | np.asarray(collision, dtype=bool)[sel]
+    return ObjectGraspLabels(
+        points=torch.from_numpy(pts.astype(np.float32)),
+        scores=torch.from_numpy(np.ascontiguousarray(labels.scores(metric)[sel], dtype=np.float32)),
+        widths=torch.from_numpy(np.ascontiguousarray(labels.width[sel], dtype=np.float32)),
+        rotation=torch.from_numpy(pose[:3, :3].astype(np.float32)),
+        collision=torch.from_numpy(np.ascontiguousarray(coll)),
+    )
+
+
+__all__ = [
+    "CloudLabels",
+    "DEFAULT_MATCH_RADIUS",
+    "DEFAULT_MAX_WIDTH",
+    "ObjectGraspLabels",
+    "PreparedLabels",
+    "batch_targets",
+    "object_labels_to_camera",
+    "prepare_labels",
+    "seed_targets",
+    "view_map_for_rotation",
+]

@@ -1,0 +1,491 @@
+"""Grasp networks (fgc_sim.nets): configs, module shapes, targets, loss, decode, NMS, collision."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import torch
+
+from fgc_sim.grasp.grasp_row import parse_row
+from fgc_sim.grasp.views import approach_frames as np_frames
+from fgc_sim.grasp.views import generate_views, grasp_rotations
+from fgc_sim.grasp.views import viewpoint_to_matrix as np_vp
+from fgc_sim.nets import (
+    DecodeConfig,
+    FGCGraspNet,
+    GraspNetBaseline,
+    LossConfig,
+    NetConfig,
+    build_model,
+    compute_loss,
+    decode,
+    grasp_nms,
+    load_checkpoint,
+    make_config,
+    prepare_labels,
+    raw_grasps,
+)
+from fgc_sim.nets.backbone import FeaturePropagation, PointNet2Backbone, SetAbstraction
+from fgc_sim.nets.decode import collision_mask, voxelize
+from fgc_sim.nets.geometry import approach_frames, rotation_angle, template_views, viewpoint_to_matrix
+from fgc_sim.nets.heads import ApproachNet, CloudCrop, LocalAttention, OperationNet
+from fgc_sim.nets.synthetic import box_scene
+from fgc_sim.nets.targets import CloudLabels, ObjectGraspLabels, seed_targets, view_map_for_rotation
+
+torch.set_num_threads(1)
+
+VARIANTS = [("fgc", True), ("fgc", False), ("baseline", False)]
+
+
+def _cfg(model, depth_cls, preset, **kw):
+    return make_config(model, preset, depth_cls, **kw)
+
+
+def _scene_points(n, b=2, seed=0):
+    sc = box_scene(n_points=n, n_boxes=3, seed=seed, labels=False)
+    pts = torch.from_numpy(sc.cloud)[None].repeat(b, 1, 1)
+    return pts + 0.001 * torch.randn(pts.shape, generator=torch.Generator().manual_seed(seed))
+
+
+# --- configuration ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("preset", ["paper", "cpu"])
+@pytest.mark.parametrize("model,depth_cls", VARIANTS)
+def test_config_roundtrip_and_numbers(preset, model, depth_cls):
+    cfg = _cfg(model, depth_cls, preset)
+    again = NetConfig.from_dict(cfg.to_dict())
+    assert again == cfg
+    assert cfg.num_seed == (1024 if preset == "paper" else 256)
+    if preset == "paper":
+        assert cfg.num_points == 20000
+        assert [(s.npoint, s.radius, s.nsample, s.mlp) for s in cfg.sa] == [
+            (2048, 0.04, 64, (64, 64, 128)), (1024, 0.1, 32, (128, 128, 256)),
+            (512, 0.2, 16, (128, 128, 256)), (256, 0.3, 16, (128, 128, 256))]
+        assert cfg.fp_mlps == ((256, 256), (256, 256)) and cfg.seed_feature_dim == 256
+    if model == "fgc" and depth_cls:
+        assert cfg.crop.hmax == (0.02,) and cfg.crop.source == "sa1" and cfg.crop.attention
+        assert (cfg.crop.radius, cfg.crop.hmin) == (0.05, -0.02)
+    else:
+        assert cfg.crop.hmax == (0.01, 0.02, 0.03, 0.04)
+    if model == "baseline":
+        assert cfg.crop.source == "input" and not cfg.crop.attention
+
+
+def test_config_rejects_inconsistent_settings():
+    with pytest.raises(ValueError):
+        make_config("baseline", "cpu", depth_classification=True)
+    with pytest.raises(ValueError):
+        make_config("fgc", "cpu", num_points=100)  # SA1 needs 512 points
+    with pytest.raises(ValueError):
+        make_config("fgc", "cpu", crop={"hmax": (0.01, 0.02)})
+    with pytest.raises(ValueError):
+        make_config("nope")
+
+
+# --- geometry -----------------------------------------------------------------------
+
+
+def test_torch_rotations_match_views_module():
+    views = template_views(300, dtype=torch.float64)
+    np.testing.assert_allclose(views.numpy(), generate_views(300))
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(50, 3))
+    a[0] = [0, 0, -1.0]  # vertical: the degenerate branch
+    ang = rng.uniform(0, np.pi, 50)
+    np.testing.assert_allclose(approach_frames(torch.from_numpy(a)).numpy(), np_frames(a), atol=1e-12)
+    np.testing.assert_allclose(viewpoint_to_matrix(torch.from_numpy(a), torch.from_numpy(ang)).numpy(),
+                               np_vp(a, ang), atol=1e-12)
+    r = viewpoint_to_matrix(torch.from_numpy(a), torch.from_numpy(ang))
+    np.testing.assert_allclose(rotation_angle(r, r).numpy(), 0, atol=1e-6)
+
+
+# --- module shapes ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("preset", ["paper", "cpu"])
+def test_module_shapes(preset):
+    cfg = make_config("fgc", preset)
+    torch.manual_seed(0)
+    n = min(cfg.num_points, 4096)  # shapes do not depend on N; keep the paper preset quick
+    pts = _scene_points(n)
+    bb = PointNet2Backbone(cfg).eval()
+    with torch.no_grad():
+        end = bb(pts)
+    s, c = cfg.num_seed, cfg.seed_feature_dim
+    assert end["seed_xyz"].shape == (2, s, 3) and end["seed_features"].shape == (2, c, s)
+    for k, sa in enumerate(cfg.sa, start=1):
+        assert end[f"sa{k}_xyz"].shape == (2, sa.npoint, 3)
+        assert end[f"sa{k}_features"].shape == (2, sa.mlp[-1], sa.npoint)
+        np.testing.assert_array_equal(end[f"sa{k}_xyz"].numpy(),
+                                      torch.stack([pts[b][end[f"sa{k}_inds"][b]] for b in range(2)]).numpy())
+    np.testing.assert_array_equal(end["seed_inds"].numpy(), end["sa2_inds"].numpy())
+    sa = SetAbstraction(cfg.sa[0], 0).eval()
+    with torch.no_grad():
+        x, f, i = sa(pts, None)
+    assert x.shape == (2, cfg.sa[0].npoint, 3) and f.shape == (2, cfg.sa[0].mlp[-1], cfg.sa[0].npoint)
+    fp = FeaturePropagation(cfg.sa[3].mlp[-1] + cfg.sa[2].mlp[-1], cfg.fp_mlps[0]).eval()
+    with torch.no_grad():
+        y = fp(end["sa3_xyz"], end["sa4_xyz"], end["sa3_features"], end["sa4_features"])
+    assert y.shape == (2, cfg.fp_mlps[0][-1], cfg.sa[2].npoint)
+    an = ApproachNet(c, cfg.num_view).eval()
+    with torch.no_grad():
+        obj, view = an(end["seed_features"])
+    assert obj.shape == (2, 2, s) and view.shape == (2, s, 300)
+    rot = approach_frames(-template_views(300)[view.argmax(-1)])
+    crop = CloudCrop(cfg.crop, cfg.sa[0].mlp[-1]).eval()
+    with torch.no_grad():
+        g = crop.group(end["seed_xyz"], rot, end["sa1_xyz"], end["sa1_features"])
+        v = crop(end["seed_xyz"], rot, end["sa1_xyz"], end["sa1_features"])
+    assert g.shape == (2, 3 + cfg.sa[0].mlp[-1], s, 1, cfg.crop.nsample)
+    assert v.shape == (2, cfg.crop.mlp[-1], s, 1)
+    att = LocalAttention(cfg.crop.mlp[-1], cfg.crop.attention_dim).eval()
+    xin = torch.randn(2, cfg.crop.mlp[-1], 5, cfg.crop.nsample)
+    with torch.no_grad():
+        assert att(xin).shape == xin.shape
+    op = OperationNet(cfg.crop.mlp[-1], cfg.operation_mlp, 68).eval()
+    with torch.no_grad():
+        assert op(v).shape == (2, 68, s, 1)
+
+
+@pytest.mark.parametrize("pct_norm", [False, True])
+def test_local_attention_matches_its_formula(pct_norm):
+    torch.manual_seed(0)
+    att = LocalAttention(8, 4, pct_norm=pct_norm).eval()
+    with torch.no_grad():
+        att.norm.running_mean.uniform_(-0.5, 0.5)
+        att.norm.running_var.uniform_(0.5, 2.0)
+        x = torch.randn(2, 8, 3, 5)  # (B, C, S, K)
+        out = att(x)
+        ref = torch.empty_like(x)
+        for b in range(2):
+            for s in range(3):
+                g = x[b, :, s]  # (C, K)
+                q = att.qk.weight @ g
+                a = torch.softmax(q.T @ q, dim=-1)  # a[i, j], softmax over j
+                if pct_norm:
+                    a = a / (1e-9 + a.sum(dim=0, keepdim=True))
+                v = att.v.weight @ g + att.v.bias[:, None]
+                t = att.trans.weight @ (g - v @ a) + att.trans.bias[:, None]
+                bn = (t - att.norm.running_mean[:, None]) / torch.sqrt(att.norm.running_var[:, None] + att.norm.eps)
+                bn = bn * att.norm.weight[:, None] + att.norm.bias[:, None]
+                ref[b, :, s] = g + torch.relu(bn)
+    torch.testing.assert_close(out, ref, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("preset", ["paper", "cpu"])
+@pytest.mark.parametrize("model,depth_cls", VARIANTS)
+def test_model_output_shapes(preset, model, depth_cls):
+    cfg = _cfg(model, depth_cls, preset)
+    n = min(cfg.num_points, 4096)
+    torch.manual_seed(0)
+    net = build_model(cfg.replace(num_points=n)).eval()
+    assert isinstance(net, GraspNetBaseline if model == "baseline" else FGCGraspNet)
+    with torch.no_grad():
+        end = net(_scene_points(n))
+    s, a, d = cfg.num_seed, cfg.num_angle, cfg.num_depth
+    assert end["objectness"].shape == (2, 2, s)
+    assert end["view_score"].shape == (2, s, 300)
+    assert end["grasp_score"].shape == (2, s, a, d)
+    assert end["view_rot"].shape == (2, s, 3, 3) and end["approach"].shape == (2, s, 3)
+    if depth_cls:
+        assert end["angle_logits"].shape == (2, s, a)
+        assert end["depth_logits"].shape == (2, s, d)
+        assert end["grasp_width"].shape == (2, s, d)
+    else:
+        assert "depth_logits" not in end
+        assert end["angle_logits"].shape == (2, s, a, d)
+        assert end["grasp_width"].shape == (2, s, a, d)
+    # The crop frame is the predicted template frame at inference.
+    torch.testing.assert_close(end["crop_rot"], end["view_rot"])
+    torch.testing.assert_close(end["approach"], end["view_rot"][..., 0])
+    for v in end.values():
+        if torch.is_tensor(v) and v.is_floating_point():
+            assert torch.isfinite(v).all()
+
+
+def test_paper_preset_full_size_forward():
+    net = FGCGraspNet(preset="paper").eval()
+    with torch.no_grad():
+        end = net(_scene_points(20000, b=1))
+    assert end["grasp_score"].shape == (1, 1024, 12, 4)
+    rows = decode(end, depths=net.cfg.depths)[0]
+    assert rows.shape[1] == 17
+
+
+@pytest.mark.parametrize("model,depth_cls", VARIANTS)
+def test_training_step_all_variants(model, depth_cls):
+    torch.manual_seed(0)
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    lab = prepare_labels(sc.labels)
+    net = build_model(_cfg(model, depth_cls, "cpu", num_points=1024))
+    pts = torch.from_numpy(sc.cloud)[None].repeat(2, 1, 1)
+    end = net(pts, labels=[lab, sc.labels])
+    loss, stats = compute_loss(end)
+    assert torch.isfinite(loss) and stats["positive_fraction"] > 0.05
+    assert (stats["depth"] > 0) == depth_cls  # no depth term without depth classification
+    loss.backward()
+    assert all(p.grad is not None for n, p in net.named_parameters()), "unused parameters"
+    # authors' weights, score at the best angle only, graspable mask: all run
+    for cfg in (LossConfig.authors_code(), LossConfig(score_entries="best_angle", graspable_threshold=0.1),
+                LossConfig(regression="huber", width_regression="mse")):
+        lo, _ = compute_loss(end, cfg)
+        assert torch.isfinite(lo)
+
+
+def test_checkpoint_roundtrip():
+    torch.manual_seed(0)
+    net = FGCGraspNet(preset="cpu", num_points=1024).eval()
+    buf = io.BytesIO()
+    torch.save(net.checkpoint(epoch=3), buf)
+    buf.seek(0)
+    again = load_checkpoint(torch.load(buf, weights_only=True)).eval()
+    assert again.cfg == net.cfg
+    pts = _scene_points(1024, b=1)
+    with torch.no_grad():
+        torch.testing.assert_close(again(pts)["grasp_score"], net(pts)["grasp_score"])
+
+
+# --- targets ------------------------------------------------------------------------
+
+
+def _yaw_pitch(yaw, pitch):
+    cz, sz, cy, sy = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    return rz @ ry
+
+
+def test_targets_follow_the_posed_object_views():
+    rot = _yaw_pitch(0.7, 0.4)
+    views = generate_views(300)
+    vmap = view_map_for_rotation(torch.tensor(rot, dtype=torch.float32), template_views(300)).numpy()
+    # One label point whose only grasps are at (view u0, angle a0, depth d0) in the object frame.
+    u0, a0, d0 = int(vmap[37]), 5, 2
+    v0 = int(np.flatnonzero(vmap == u0)[0])  # the first camera view that maps to u0
+    gap = np.degrees(np.arccos(np.clip(views[v0] @ (rot @ views[u0]), -1, 1)))
+    assert gap < 10  # the rotated label view is close to the camera view
+    scores = np.full((1, 300, 12, 4), -1.0, dtype=np.float32)
+    scores[0, u0, a0, d0] = 0.9
+    scores[0, u0, (a0 + 1) % 12, d0] = 0.3
+    widths = np.full((1, 300, 12, 4), 0.05, dtype=np.float32)
+    point = np.array([[0.05, -0.02, 0.55]])
+    obj = ObjectGraspLabels(torch.tensor(point, dtype=torch.float32), torch.from_numpy(scores),
+                            torch.from_numpy(widths), torch.tensor(rot, dtype=torch.float32))
+    lab = prepare_labels(CloudLabels(torch.tensor([0, -1, 0]), [obj]))
+    seed_xyz = torch.tensor([[0.05, -0.02, 0.553], [0.05, -0.02, 0.553], [0.2, 0.2, 0.5]], dtype=torch.float32)
+    t = seed_targets(lab, seed_xyz, torch.tensor([0, 1, 2]), torch.tensor([v0, v0, v0]), 12, 4)
+    assert t["objectness"].tolist() == [1, 0, 0]  # on the object / on background / too far
+    assert int(t["view_score"][0].argmax()) == v0 and float(t["view_score"][0].max()) == pytest.approx(0.9)
+    np.testing.assert_array_equal(np.flatnonzero(t["view_score"][0].numpy() > 0), np.flatnonzero(vmap == u0))
+    assert t["label_view"][0] == u0
+    assert (int(t["angle"][0]), int(t["depth"][0])) == (a0, d0)
+    assert float(t["score"][0, a0, d0]) == pytest.approx(0.9) and float(t["score"][0].sum()) == pytest.approx(1.2)
+    assert float(t["score"][1].abs().sum()) == 0 and float(t["view_score"][1].abs().sum()) == 0
+    torch.testing.assert_close(t["crop_center"][0], torch.tensor(point[0], dtype=torch.float32))
+    # The crop frame is the label's frame: crop_rot @ Rx(angle) is the labelled grasp's camera rotation.
+    grasp_cam = rot @ grasp_rotations()[u0, a0]
+    crop_then_angle = t["crop_rot"][0].double().numpy() @ np_vp(np.array([1.0, 0, 0]), a0 * np.pi / 12)
+    np.testing.assert_allclose(crop_then_angle, grasp_cam, atol=1e-5)
+    # Background seeds crop in the predicted template frame at the seed.
+    np.testing.assert_allclose(t["crop_rot"][2].numpy(), np_frames(-views[v0]), atol=1e-6)
+    torch.testing.assert_close(t["crop_center"][2], seed_xyz[2])
+    # Width targets: at each depth's best angle (all 0.05 here); invalid widths are cleaned.
+    assert torch.allclose(t["width"][0], torch.full((4,), 0.05))
+    wide = ObjectGraspLabels(obj.points, obj.scores, torch.full_like(obj.widths, 0.2), obj.rotation)
+    lab2 = prepare_labels(CloudLabels(torch.tensor([0, -1, 0]), [wide]))
+    assert float(lab2.scores.max()) == 0.0
+
+
+def test_targets_from_real_object_labels():
+    trimesh = pytest.importorskip("trimesh")
+    from fgc_sim.grasp.labels import compute_point_labels
+    from fgc_sim.nets.targets import object_labels_to_camera
+
+    mesh = trimesh.creation.box((0.04, 0.06, 0.08))
+    lab = compute_point_labels(mesh, np.zeros(3), np.array([[0.02, 0.0, 0.0], [0.0, 0.0, 0.04]]))
+    pose = np.eye(4)
+    pose[:3, :3] = _yaw_pitch(-1.1, 0.3)
+    pose[:3, 3] = [0.1, 0.0, 0.5]
+    obj = object_labels_to_camera(lab, pose, metric="hpm")
+    prep = prepare_labels(CloudLabels(torch.tensor([0, 0]), [obj]))
+    expect = np.where((lab.hpm > 0) & ~lab.collision & (lab.width <= 0.1), lab.hpm, 0.0)
+    np.testing.assert_allclose(prep.scores.numpy(), expect)
+    # Seeds on the two label points, each at the camera view nearest its best object view.
+    u, a, d = np.unravel_index(np.argmax(expect[0]), expect[0].shape)
+    vmap = prep.view_map[0].numpy()
+    hits = np.flatnonzero(vmap == u)
+    if len(hits) == 0:
+        pytest.skip("best object view is not the nearest view of any camera view")
+    v = int(hits[0])
+    t = seed_targets(prep, obj.points, torch.tensor([0, 1]), torch.tensor([v, v]), 12, 4)
+    assert t["objectness"].tolist() == [1, 1]
+    np.testing.assert_allclose(t["score"][0].numpy(), expect[0, u])
+    assert int(t["angle"][0]) == int(np.argmax(expect[0, u].max(1)))
+    assert int(t["depth"][0]) == int(np.argmax(expect[0, u].max(0)))
+    best_a = expect[0, u].argmax(0)
+    np.testing.assert_allclose(t["width"][0].numpy(), lab.width[0, u, best_a, np.arange(4)], rtol=1e-6)
+    grasp_cam = pose[:3, :3] @ grasp_rotations()[u, a]
+    np.testing.assert_allclose(t["crop_rot"][0].double().numpy() @ np_vp(np.array([1.0, 0, 0]), a * np.pi / 12),
+                               grasp_cam, atol=1e-5)
+
+
+def test_targets_without_objects_or_points():
+    empty_obj = ObjectGraspLabels(torch.zeros(0, 3), torch.zeros(0, 300, 12, 4), torch.zeros(0, 300, 12, 4),
+                                  torch.eye(3))
+    for objs in ([], [empty_obj]):
+        lab = prepare_labels(CloudLabels(torch.tensor([0, -1, 0]), objs))
+        t = seed_targets(lab, torch.rand(3, 3), torch.tensor([0, 1, 2]), torch.tensor([1, 2, 3]), 12, 4)
+        assert t["objectness"].tolist() == [0, 0, 0] and t["score"].shape == (3, 12, 4)
+
+
+def test_synthetic_scene_labels_make_positive_seeds():
+    sc = box_scene(n_points=2000, n_boxes=3, seed=0)
+    assert sc.cloud.shape == (2000, 3) and (sc.object_index >= 0).mean() == pytest.approx(0.45, abs=0.01)
+    lab = prepare_labels(sc.labels)
+    assert lab.scores.shape[1:] == (300, 12, 4) and float(lab.scores.max()) <= 1.0
+    assert (lab.view_max > 0).any(dim=1).float().mean() > 0.9  # most label points have grasps
+    idx = torch.arange(0, 2000, 7)
+    t = seed_targets(lab, torch.from_numpy(sc.cloud[idx.numpy()]), idx, torch.zeros(len(idx), dtype=torch.long), 12, 4)
+    on_obj = torch.from_numpy(sc.object_index[idx.numpy()]) >= 0
+    assert bool((t["objectness"].bool() <= on_obj).all())
+    assert t["objectness"][on_obj].float().mean() > 0.9
+
+
+# --- decode -------------------------------------------------------------------------
+
+
+def _fake_end(depth_cls, s=40, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    a, d = 12, 4
+    views = template_views(300)
+    top = torch.randint(0, 300, (1, s), generator=g)
+    end = {
+        "objectness": torch.randn(1, 2, s, generator=g),
+        "grasp_score": torch.rand(1, s, a, d, generator=g),
+        "seed_xyz": torch.rand(1, s, 3, generator=g) * 0.3,
+        "approach": -views[top],
+        "top_view": top,
+    }
+    if depth_cls:
+        end["angle_logits"] = torch.randn(1, s, a, generator=g)
+        end["depth_logits"] = torch.randn(1, s, d, generator=g)
+        end["grasp_width"] = torch.rand(1, s, d, generator=g) * 0.09 + 0.005
+    else:
+        end["angle_logits"] = torch.randn(1, s, a, d, generator=g)
+        end["grasp_width"] = torch.rand(1, s, a, d, generator=g) * 0.09 + 0.005
+    end["grasp_width"][0, 0] = -0.05  # a negative width: clamped to 0 and dropped
+    end["input_xyz"] = end["seed_xyz"]
+    return end
+
+
+@pytest.mark.parametrize("depth_cls", [True, False])
+def test_raw_grasps_follow_the_decoding_rules(depth_cls):
+    end = _fake_end(depth_cls)
+    rows = raw_grasps(end)[0]
+    pos = (end["objectness"][0].argmax(0) == 1).numpy()
+    pos[0] = False
+    assert len(rows) == pos.sum() > 0
+    assert np.all(np.diff(rows[:, 0]) <= 0)
+    by_centre = {tuple(np.round(r[13:16], 6)): r for r in rows}
+    for i in np.flatnonzero(pos):
+        r = by_centre[tuple(np.round(end["seed_xyz"][0, i].double().numpy(), 6))]
+        if depth_cls:
+            ai = int(end["angle_logits"][0, i].argmax())
+            di = int(end["depth_logits"][0, i].argmax())
+            w = float(end["grasp_width"][0, i, di])
+        else:
+            ang_d = end["angle_logits"][0, i].argmax(0)  # (D,)
+            sc_d = end["grasp_score"][0, i][ang_d, torch.arange(4)]
+            di = int(sc_d.argmax())
+            ai = int(ang_d[di])
+            w = float(end["grasp_width"][0, i, ai, di])
+        assert r[0] == pytest.approx(float(end["grasp_score"][0, i, ai, di]), abs=1e-6)
+        assert r[3] == pytest.approx((di + 1) * 0.01)
+        assert r[1] == pytest.approx(min(1.2 * w, 0.1), abs=1e-6) and r[2] == 0.02 and r[16] == -1
+        np.testing.assert_allclose(r[4:13].reshape(3, 3),
+                                   np_vp(end["approach"][0, i].double().numpy(), ai * np.pi / 12), atol=1e-6)
+
+
+def test_decode_returns_valid_sorted_rows():
+    torch.manual_seed(0)
+    sc = box_scene(n_points=20000, n_boxes=3, seed=2, labels=False)
+    sub = np.random.default_rng(0).choice(20000, 1024, replace=False)
+    net = FGCGraspNet(preset="cpu", num_points=1024).eval()
+    with torch.no_grad():
+        end = net(torch.from_numpy(sc.cloud[sub])[None])
+    # An untrained net: force every seed positive, top-down (camera +z) and 8 cm wide.
+    end["objectness"][:, 1] += 100.0
+    end["approach"][:] = torch.tensor([0.0, 0.0, 1.0])
+    end["grasp_width"][:] = 0.08 / 1.2
+    cfg = DecodeConfig(top_k=30)
+    rows = decode(end, cfg, depths=net.cfg.depths)[0]
+    raw = raw_grasps(end, net.cfg.depths, cfg)[0]
+    assert 0 < len(rows) <= 30 and len(raw) >= len(rows)
+    for r in rows:
+        parse_row(r)
+    assert np.all(np.diff(rows[:, 0]) <= 0)
+    kept = raw[grasp_nms(raw)]
+    assert len(kept) <= len(raw)
+    no_coll = decode(end, DecodeConfig(collision=False, top_k=None), depths=net.cfg.depths)[0]
+    assert len(no_coll) == len(kept)
+    # Top-down grasps on the table put the fingers into it (except at the patch's edge);
+    # some on the boxes (narrower than the opening) survive.
+    survivors = decode(end, DecodeConfig(top_k=None), depths=net.cfg.depths, clouds=[sc.cloud])[0]
+    inner_table = (survivors[:, 15] > 0.6 - 1e-4) & (np.abs(survivors[:, 13]) < 0.2) & (np.abs(survivors[:, 14]) < 0.15)
+    on_box = survivors[:, 15] < 0.6 - 1e-3
+    assert on_box.sum() >= 2 and not inner_table.any()
+
+
+def _nms_reference(rows, dist, deg):
+    order = sorted(range(len(rows)), key=lambda i: -rows[i, 0])
+    kept = []
+    for i in order:
+        ok = True
+        for j in kept:
+            dt = np.linalg.norm(rows[i, 13:16] - rows[j, 13:16])
+            ri, rj = rows[i, 4:13].reshape(3, 3), rows[j, 4:13].reshape(3, 3)
+            ang = np.degrees(np.arccos(np.clip((np.trace(ri @ rj.T) - 1) / 2, -1, 1)))
+            if dt < dist and ang < deg:
+                ok = False
+                break
+        if ok:
+            kept.append(i)
+    return kept
+
+
+def test_grasp_nms_matches_brute_force():
+    rng = np.random.default_rng(0)
+    n = 300
+    from fgc_sim.grasp.grasp_row import make_rows
+    approach = -generate_views(300)[rng.integers(0, 30, n)]  # few views: many close pairs
+    base = np_vp(approach, rng.uniform(0, np.pi, n))  # continuous angles: no ties at 30 degrees
+    rows = make_rows(base, rng.random((n, 3)) * 0.1, np.full(n, 0.05), np.full(n, 0.02), rng.random(n))
+    kept = grasp_nms(rows, 0.03, 30.0)
+    assert kept.tolist() == _nms_reference(rows, 0.03, 30.0)
+    assert 0 < len(kept) < n
+    assert grasp_nms(rows[:0]).tolist() == []
+
+
+def test_collision_mask_uses_finger_and_housing_boxes():
+    from fgc_sim.grasp.grasp_row import make_rows
+    # A top-down grasp at the origin: grasp x (approach) = -z, y (closing) = +y, z = +x.
+    rot = np_vp(np.array([0.0, 0.0, -1.0]), 0.0)
+    rows = make_rows(rot[None].repeat(4, 0), np.zeros((4, 3)), np.full(4, 0.04), np.full(4, 0.02), np.ones(4))
+    y_axis = rot[:, 1]
+    between = np.zeros((1, 3))  # the object between the fingers
+    on_finger = 0.027 * y_axis[None] + np.array([0, 0, -0.01])  # inside the finger box
+    above_palm = np.array([[0.0, 0.0, 0.12]])  # in the housing (x = -0.12 in the grasp frame)
+    far = np.array([[0.3, 0.3, 0.3]])
+    cfg = DecodeConfig(voxel_size=0.0)
+    for cloud, hit in ((between, False), (on_finger, True), (above_palm, True), (far, False)):
+        assert collision_mask(rows[:1], cloud, cfg)[0] == hit
+    assert collision_mask(rows, np.concatenate([between, far]), cfg).tolist() == [False] * 4
+    # The authors' fractional rule needs more than 0.01 x the boxes' voxel capacity (~5 points here).
+    frac = DecodeConfig(voxel_size=0.01, collision_thresh=0.01)
+    assert not collision_mask(rows[:1], on_finger, frac)[0]
+    assert collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.01))[0]
+    vox = voxelize(np.array([[0.001, 0, 0], [0.002, 0, 0], [0.5, 0, 0]]), 0.01)
+    assert len(vox) == 2
