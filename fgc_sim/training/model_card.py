@@ -22,6 +22,7 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
     if tc["model"] == "fgc" and tc.get("depth_classification") is False:
         model += ", no depth classification (ablation)"
     hist = summary.get("history", [])
+    per_epoch = ", ".join(f"{h['loss']:.4f}" for h in hist)
     lines = [
         f"# {name}", "",
         f"{model}, `{tc['preset']}` preset, trained by fgc-sim on **{tc['labels'].upper()}** labels of the simulator's "
@@ -34,7 +35,7 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
         f"| seed | {tc['seed']} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
-        f"| loss per epoch | {', '.join(f'{h['loss']:.4f}' for h in hist)} |",
+        f"| loss per epoch | {per_epoch} |",
         f"| dataset | {dataset.get('train_scenes')} train scenes x {dataset.get('views_per_scene')} views, "
         f"{dataset.get('points_per_view')} points/view, seed {dataset.get('seed')} |",
     ]
