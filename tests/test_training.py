@@ -1,0 +1,72 @@
+"""Training pipeline end to end on a tiny dataset: train, resume, load as a policy, AP."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import fgc_sim
+from fgc_sim.bench.ap import evaluate_ap, precision_at_k
+from fgc_sim.data.generate import DatasetConfig, generate_dataset
+from fgc_sim.grasp.grasp_row import parse_row
+from fgc_sim.policies.network import NetworkPolicy
+from fgc_sim.training.trainer import TrainConfig, train
+
+TINY = DatasetConfig(train_scenes=1, test_scenes=1, views_per_scene=2, objects_per_scene=(2, 2), points_per_view=6000,
+                     per_family_train=1, per_family_similar=1, per_family_novel=1, label_points=20)
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("data")
+    generate_dataset(root, TINY, progress=False)
+    return root
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_data: Path, tmp_path_factory) -> Path:
+    torch.set_num_threads(2)
+    out = tmp_path_factory.mktemp("run")
+    train(TrainConfig(data=str(tiny_data), epochs=2, labels="hpm"), out, progress=False)
+    return out
+
+
+def test_training_writes_checkpoint_logs_and_resumes(trained: Path, tiny_data: Path):
+    summary = json.loads((trained / "summary.json").read_text())
+    assert summary["epochs_done"] == 2 and summary["steps"] == 2 and np.isfinite(summary["final_loss"])
+    assert (trained / "loss.png").is_file() and (trained / "loss.csv").read_text().count("\n") == 3
+    before = (trained / "model.pt").read_bytes()
+    again = train(TrainConfig(data=str(tiny_data), epochs=2, labels="hpm"), trained, progress=False)
+    assert again["steps"] == 2  # resumed at the end: nothing more to do
+    with pytest.raises(ValueError, match="different configuration"):
+        train(TrainConfig(data=str(tiny_data), epochs=2, labels="fcm"), trained, progress=False)
+    assert len(before) < 8_000_000  # shipped checkpoints stay small
+
+
+def test_trained_checkpoint_plans_valid_world_rows(trained: Path):
+    policy = NetworkPolicy(trained / "model.pt", top_k=20)
+    env = gym.make(fgc_sim.SINGLE_ID)
+    obs, _ = env.reset(seed=0, options={"object_id": 58})
+    policy.reset(env.unwrapped, seed=0)
+    rows = policy.plan(obs)
+    env.close()
+    assert rows.ndim == 2 and rows.shape[1] == 17 and len(rows) <= 20
+    assert np.all(np.diff(rows[:, 0]) <= 0)
+    for row in rows:
+        parse_row(row)
+
+
+def test_ap_on_test_splits(tiny_data: Path, trained: Path):
+    res = evaluate_ap(NetworkPolicy(trained / "model.pt"), tiny_data, progress=False)
+    assert set(res) == {"test_seen", "test_similar", "test_novel"}
+    assert all(0.0 <= r["mAP"] <= 100.0 and r["views"] == 2 for r in res.values())
+
+
+def test_precision_keeps_k_as_denominator():
+    p = precision_at_k(np.array([0.9, 0.0]), 0.5, top_k=4)
+    np.testing.assert_allclose(p, [1.0, 0.5, 1 / 3, 0.25])
