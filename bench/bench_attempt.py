@@ -173,6 +173,8 @@ def main() -> None:
         verdict = "ok" if execute / bare <= 1.5 else "ABOVE GOAL"
         print(f"  {name:7s} grasp attempt (executor: IK + physics + control) {execute:6.2f} s / bare {bare:6.2f} s = "
               f"{execute / bare:4.2f} (goal <= 1.5: {verdict})")
+        print(f"  {name:7s} grasp attempt / its own mj_step time (same steps, same contact states) = "
+              f"{execute / phys:4.2f}: what the executor adds on top of MuJoCo")
         print(f"  {name:7s} env.step (attempt + next observation) {step:6.2f} s / bare {bare:6.2f} s = {step / bare:4.2f}; "
               f"physics inside the executor / bare = {phys / bare:4.2f}; "
               f"with policy and reset: {(step + plan + reset) / bare:4.2f}")
