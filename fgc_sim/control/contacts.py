@@ -8,19 +8,7 @@ import mujoco
 import numpy as np
 
 from fgc_sim.sim import robot
-from fgc_sim.sim.scene import Scene
-
-
-def _descendants(model: mujoco.MjModel, root: int) -> set[int]:
-    out = {root}
-    for b in range(model.nbody):
-        p = b
-        while p > 0:
-            if p == root:
-                out.add(b)
-                break
-            p = model.body_parentid[p]
-    return out
+from fgc_sim.sim.scene import Scene, subtree_bodies
 
 
 @dataclass
@@ -31,8 +19,8 @@ class RobotContacts:
 
     def __post_init__(self) -> None:
         m = self.scene.model
-        robot_bodies = _descendants(m, m.body(robot.BASE_BODY).id)
-        gripper_bodies = set().union(*(_descendants(m, m.body(b).id) for b in robot.GRIPPER_BODIES))
+        robot_bodies = subtree_bodies(m, m.body(robot.BASE_BODY).id)
+        gripper_bodies = set().union(*(subtree_bodies(m, m.body(b).id) for b in robot.GRIPPER_BODIES))
         body_of = m.geom_bodyid
         collides = (m.geom_contype > 0) | (m.geom_conaffinity > 0)
         self.robot_geoms = {g for g in range(m.ngeom) if collides[g] and body_of[g] in robot_bodies}

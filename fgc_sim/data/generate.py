@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -207,12 +207,9 @@ def generate_dataset(root: Path, config: DatasetConfig, splits: Sequence[str] = 
 
 
 def read_shard(path: Path) -> dict[str, Any]:
-    """A shard with its collision masks unpacked to the label-grid shapes of its objects."""
+    """A shard's arrays (collision masks stay bit-packed: ``np.unpackbits`` to the label grid)."""
     data = load_npz(Path(path))
     if data is None:
         raise FileNotFoundError(f"dataset shard {path} is missing or unreadable")
     return data
 
-
-def with_overrides(config: DatasetConfig, **kwargs: Any) -> DatasetConfig:
-    return replace(config, **kwargs)

@@ -71,8 +71,7 @@ class Scene:
             obj.geom_ids = np.flatnonzero((self.model.geom_bodyid == obj.body_id) & (self.model.geom_contype > 0))
         self.arm_qpos_adr = np.array([self.model.jnt_qposadr[self.model.joint(j).id] for j in robot.ARM_JOINTS])
         self.table_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
-        robot_root = self.model.body(robot.BASE_BODY).id
-        robot_bodies = {b for b in range(self.model.nbody) if _has_ancestor(self.model, b, robot_root)}
+        robot_bodies = subtree_bodies(self.model, self.model.body(robot.BASE_BODY).id)
         self._robot_geom = np.isin(self.model.geom_bodyid, list(robot_bodies))
         self.reset_robot()
 
@@ -203,12 +202,17 @@ class Scene:
         return lut
 
 
-def _has_ancestor(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
-    while body > 0:
-        if body == ancestor:
-            return True
-        body = model.body_parentid[body]
-    return False
+def subtree_bodies(model: mujoco.MjModel, root: int) -> set[int]:
+    """Ids of ``root`` and every body below it in the kinematic tree."""
+    out = set()
+    for body in range(model.nbody):
+        b = body
+        while b > 0:
+            if b == root:
+                out.add(body)
+                break
+            b = model.body_parentid[b]
+    return out
 
 
 # ---------------------------------------------------------------------------------------
