@@ -277,7 +277,8 @@ def test_targets_follow_the_posed_object_views():
     lab = prepare_labels(CloudLabels(torch.tensor([0, -1, 0]), [obj]))
     seed_xyz = torch.tensor([[0.05, -0.02, 0.553], [0.05, -0.02, 0.553], [0.2, 0.2, 0.5]], dtype=torch.float32)
     t = seed_targets(lab, seed_xyz, torch.tensor([0, 1, 2]), torch.tensor([v0, v0, v0]), 12, 4)
-    assert t["objectness"].tolist() == [1, 0, 0]  # on the object / on background / too far
+    assert t["objectness"].tolist() == [1, 0, 1]  # on the object / on background / on it, between labels
+    assert t["label_mask"].tolist() == [True, False, False]  # only the first is near a label point
     assert int(t["view_score"][0].argmax()) == v0 and float(t["view_score"][0].max()) == pytest.approx(0.9)
     np.testing.assert_array_equal(np.flatnonzero(t["view_score"][0].numpy() > 0), np.flatnonzero(vmap == u0))
     assert t["label_view"][0] == u0
@@ -321,7 +322,7 @@ def test_targets_from_real_object_labels():
         pytest.skip("best object view is not the nearest view of any camera view")
     v = int(hits[0])
     t = seed_targets(prep, obj.points, torch.tensor([0, 1]), torch.tensor([v, v]), 12, 4)
-    assert t["objectness"].tolist() == [1, 1]
+    assert t["objectness"].tolist() == [1, 1] and t["label_mask"].tolist() == [True, True]
     np.testing.assert_allclose(t["score"][0].numpy(), expect[0, u])
     assert int(t["angle"][0]) == int(np.argmax(expect[0, u].max(1)))
     assert int(t["depth"][0]) == int(np.argmax(expect[0, u].max(0)))
@@ -335,10 +336,11 @@ def test_targets_from_real_object_labels():
 def test_targets_without_objects_or_points():
     empty_obj = ObjectGraspLabels(torch.zeros(0, 3), torch.zeros(0, 300, 12, 4), torch.zeros(0, 300, 12, 4),
                                   torch.eye(3))
-    for objs in ([], [empty_obj]):
+    for objs, objectness in (([], [0, 0, 0]), ([empty_obj], [1, 0, 1])):
         lab = prepare_labels(CloudLabels(torch.tensor([0, -1, 0]), objs))
         t = seed_targets(lab, torch.rand(3, 3), torch.tensor([0, 1, 2]), torch.tensor([1, 2, 3]), 12, 4)
-        assert t["objectness"].tolist() == [0, 0, 0] and t["score"].shape == (3, 12, 4)
+        assert t["objectness"].tolist() == objectness and t["score"].shape == (3, 12, 4)
+        assert not t["label_mask"].any()  # no label point to match
 
 
 def test_synthetic_scene_labels_make_positive_seeds():
@@ -350,8 +352,8 @@ def test_synthetic_scene_labels_make_positive_seeds():
     idx = torch.arange(0, 2000, 7)
     t = seed_targets(lab, torch.from_numpy(sc.cloud[idx.numpy()]), idx, torch.zeros(len(idx), dtype=torch.long), 12, 4)
     on_obj = torch.from_numpy(sc.object_index[idx.numpy()]) >= 0
-    assert bool((t["objectness"].bool() <= on_obj).all())
-    assert t["objectness"][on_obj].float().mean() > 0.9
+    assert t["objectness"].bool().tolist() == on_obj.tolist()
+    assert bool((t["label_mask"] <= on_obj).all()) and t["label_mask"][on_obj].float().mean() > 0.9
 
 
 # --- decode -------------------------------------------------------------------------
@@ -489,3 +491,36 @@ def test_collision_mask_uses_finger_and_housing_boxes():
     assert collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.01))[0]
     vox = voxelize(np.array([[0.001, 0, 0], [0.002, 0, 0], [0.5, 0, 0]]), 0.01)
     assert len(vox) == 2
+
+
+def test_teacher_views_crop_labelled_seeds_at_their_best_view():
+    torch.manual_seed(0)
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    lab = prepare_labels(sc.labels)
+    net = build_model(_cfg("fgc", True, "cpu", num_points=1024))
+    pts = torch.from_numpy(sc.cloud)[None]
+    plain = net(pts, labels=[lab])
+    assert torch.equal(plain["train_view"], plain["top_view"])  # GraspNet's scheme: the predicted view
+    taught = net(pts, labels=[lab], teacher_views=1.0, generator=torch.Generator().manual_seed(0))
+    view_t = taught["targets"]["view_score"]
+    has = view_t.amax(dim=2) > 0
+    assert has.any()
+    assert torch.equal(taught["train_view"][has], view_t.argmax(dim=2)[has])
+    assert torch.equal(taught["train_view"][~has], taught["top_view"][~has])
+    # Every taught seed's RD-head target table holds its best labelled grasp.
+    best = taught["targets"]["score"].flatten(2).amax(dim=2)
+    torch.testing.assert_close(best[has], view_t.amax(dim=2)[has])
+
+
+def test_view_positive_weight_scales_only_entries_with_a_grasp():
+    torch.manual_seed(0)
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    net = build_model(_cfg("fgc", True, "cpu", num_points=1024))
+    end = net(torch.from_numpy(sc.cloud)[None], labels=[prepare_labels(sc.labels)])
+    _, plain = compute_loss(end)
+    _, heavy = compute_loss(end, LossConfig(view_positive_weight=10.0))
+    err = (end["view_score"].detach() - end["targets"]["view_score"]) ** 2
+    mask = end["targets"]["label_mask"][..., None].expand_as(err).float()
+    w = torch.where(end["targets"]["view_score"] > 0, 10.0, 1.0)
+    assert heavy["view"] == pytest.approx(float((err * w * mask).sum() / mask.sum()), rel=1e-5)
+    assert heavy["view"] > plain["view"]

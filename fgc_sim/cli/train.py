@@ -30,6 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=int, default=d.batch_size)
     p.add_argument("--lr", type=float, default=d.lr)
     p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--teacher-views", type=float, default=d.teacher_views,
+                   help="fraction of labelled seeds cropped at their best labelled view (0: GraspNet's predicted view)")
+    p.add_argument("--view-positive-weight", type=float, default=d.view_positive_weight,
+                   help="loss weight of view-score targets > 0 (1: the paper)")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time (resume later)")
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     p.add_argument("--out", type=Path, required=True)
@@ -43,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     cfg = TrainConfig(model=model, labels=args.labels, preset=args.preset, data=args.data, epochs=args.epochs,
                       batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                       depth_classification=False if args.no_depth else None, max_minutes=args.max_minutes,
-                      device=args.device)
+                      device=args.device, teacher_views=args.teacher_views,
+                      view_positive_weight=args.view_positive_weight)
     try:
         summary = train(cfg, args.out, resume=not args.restart)
     except (FileNotFoundError, ValueError) as exc:

@@ -1,10 +1,12 @@
 """The joint loss of FGC-GraspNet (paper Sec. IV-D) and the baseline's variant of it.
 
-With m_i = 1 for seeds whose target objectness is 1 and "masked mean" = sum over the
-entries of positive seeds / their number:
+With m_i = 1 for seeds matched to a label point (``label_mask``; seeds on an object but
+between the sparse label points carry no grasp targets) and "masked mean" = sum over the
+entries of matched seeds / their number:
 
-- L_pre = w_obj * CE(objectness) (mean over all seeds)
-          + w_view * masked mean over (seed, view) of L_reg(view score);
+- L_pre = w_obj * CE(objectness) (mean over all seeds; objectness = on an object)
+          + w_view * masked mean over (seed, view) of c * L_reg(view score), where c is
+          ``view_positive_weight`` for views with a grasp and 1 elsewhere;
 - L_post = w_score * masked mean over (seed, 48 entries) of L_reg(score)
            + w_angle * masked mean CE(angle) + w_depth * masked mean CE(depth)
            + alpha * masked mean over (seed, depth) of L_reg((width - target) / width_scale);
@@ -41,6 +43,10 @@ class LossConfig:
     depth_weight: float = 1.0
     #: Weight of the width term inside L_post.
     alpha: float = 0.2
+    #: Weight of view-score entries whose target is > 0. Our labels are sparse (about 1 % of
+    #: the views of a label point hold a collision-free grasp), so with 1.0 the regression
+    #: settles near 0 everywhere and the top view is noise; the paper uses 1.0.
+    view_positive_weight: float = 1.0
     #: ``"mse"`` or ``"huber"`` (smooth L1, delta 1) for view and score regression.
     regression: str = "mse"
     #: ``"huber"`` or ``"mse"`` on (width error / width_scale), like the authors' code.
@@ -93,10 +99,13 @@ def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Te
         raise KeyError("forward the model with labels=... to get targets for the loss")
     t = end["targets"]
     obj_t = t["objectness"]  # (B, S)
-    pos = obj_t > 0
+    pos = t["label_mask"] if "label_mask" in t else obj_t > 0
 
     obj_loss = F.cross_entropy(end["objectness"], obj_t)
-    view_loss = _masked_mean(_reg(end["view_score"], t["view_score"], cfg.regression), pos[..., None])
+    view_err = _reg(end["view_score"], t["view_score"], cfg.regression)
+    if cfg.view_positive_weight != 1.0:
+        view_err = view_err * torch.where(t["view_score"] > 0, cfg.view_positive_weight, 1.0)
+    view_loss = _masked_mean(view_err, pos[..., None])
     l_pre = cfg.objectness_weight * obj_loss + cfg.view_weight * view_loss
 
     score_t = t["score"]  # (B, S, A, D)
@@ -142,6 +151,7 @@ def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Te
             view=float(view_loss), score=float(score_loss), angle=float(angle_loss), depth=float(depth_loss),
             width=float(width_loss), objectness_acc=float((obj_pred == obj_t).float().mean()),
             positive_fraction=float(pos.float().mean()),
+            graspable_fraction=float(cls_mask.float().mean()),
         )
         if angle_acc is not None:
             stats["angle_acc"] = angle_acc

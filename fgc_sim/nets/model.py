@@ -46,7 +46,7 @@ from fgc_sim.nets.backbone import PointNet2Backbone
 from fgc_sim.nets.config import NetConfig
 from fgc_sim.nets.geometry import approach_frames, template_views
 from fgc_sim.nets.heads import ApproachNet, CloudCrop, OperationNet
-from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS, CloudLabels, PreparedLabels, batch_targets
+from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS, CloudLabels, PreparedLabels, batch_targets, prepare_labels
 
 
 class GraspNetwork(nn.Module):
@@ -99,14 +99,32 @@ class GraspNetwork(nn.Module):
         end["crop_center"], end["crop_rot"] = centres, rot
         return end
 
-    def forward(self, points: Tensor,
-                labels: Sequence[CloudLabels | PreparedLabels] | None = None) -> dict[str, Any]:
-        """``points`` (B, N, 3 + input_feature_dim) in the camera frame; ``labels`` for training."""
+    def forward(self, points: Tensor, labels: Sequence[CloudLabels | PreparedLabels] | None = None,
+                teacher_views: float = 0.0, generator: torch.Generator | None = None) -> dict[str, Any]:
+        """``points`` (B, N, 3 + input_feature_dim) in the camera frame; ``labels`` for training.
+
+        With labels the RD-head is trained at the predicted top view of each seed (as
+        GraspNet does), except that a ``teacher_views`` fraction of the seeds that have a
+        labelled grasp (drawn with ``generator``) use their best labelled view instead.
+        Why: with sparse labels a predicted view early in training almost never holds a
+        grasp, so the RD-head would only ever see all-zero score tables.
+        """
         end = self.stage1(points)
         if labels is None:
             return self.stage2(end, end["seed_xyz"], end["view_rot"])
-        tg = batch_targets(labels, end["seed_xyz"], end["seed_inds"], end["top_view"],
-                           self.cfg.num_angle, self.cfg.num_depth, self.match_radius)
+        args = (self.cfg.num_angle, self.cfg.num_depth, self.match_radius)
+        prepared = [prepare_labels(lab) if isinstance(lab, CloudLabels) else lab for lab in labels]
+        top_view = end["top_view"]
+        tg = batch_targets(prepared, end["seed_xyz"], end["seed_inds"], top_view, *args)
+        if teacher_views > 0:
+            view_t = tg["view_score"]
+            best_score, best_view = view_t.max(dim=2)
+            draw = torch.rand(best_score.shape, generator=generator, device="cpu").to(best_score.device)
+            teach = (best_score > 0) & (draw < teacher_views)
+            if bool(teach.any()):
+                top_view = torch.where(teach, best_view, top_view)
+                tg = batch_targets(prepared, end["seed_xyz"], end["seed_inds"], top_view, *args)
+        end["train_view"] = top_view
         end["targets"] = tg
         return self.stage2(end, tg["crop_center"], tg["crop_rot"])
 

@@ -26,9 +26,12 @@ same frame, so the two agree (up to the ~6 degree spacing of the views).
 
 Per seed (``seed_targets``):
 
-- the nearest label point of the seed's own object; objectness 1 when the seed lies on a
-  labelled object and that point is within ``match_radius`` (else 0 and all other
-  targets 0);
+- objectness 1 when the seed lies on a labelled object (GraspNet's objectness is the
+  object mask);
+- the nearest label point of the seed's own object; the seed is *matched* (``label_mask``)
+  when that point is within ``match_radius``; unmatched seeds get all grasp targets 0 and
+  the loss ignores them (labels are a sparse sample of the surface: a seed between label
+  points is not a background point, its grasps are just unknown);
 - view scores ``(V,)`` = per camera view, the max over (angle, depth) of the mapped view;
 - at the predicted top view: the score table ``(A, D)``, the angle target
   ``argmax_a max_d``, the depth target ``argmax_d max_a``, the width target per depth at
@@ -154,7 +157,7 @@ def seed_targets(labels: PreparedLabels, seed_xyz: Tensor, seed_inds: Tensor, to
                  num_angle: int, num_depth: int, match_radius: float = DEFAULT_MATCH_RADIUS) -> dict[str, Tensor]:
     """Targets for the S seeds of one cloud; see the module docstring. All outputs are detached.
 
-    Returns ``objectness`` (S,) long, ``view_score`` (S, V), ``score`` (S, A, D),
+    Returns ``objectness`` (S,) long, ``label_mask`` (S,) bool, ``view_score`` (S, V), ``score`` (S, A, D),
     ``width_table`` (S, A, D), ``angle`` (S,) long, ``depth`` (S,) long, ``width`` (S, D),
     ``crop_center`` (S, 3), ``crop_rot`` (S, 3, 3), ``match_dist`` (S,) and
     ``label_view`` (S,) (the object-frame view of the mapped top view, -1 for background).
@@ -179,12 +182,14 @@ def seed_targets(labels: PreparedLabels, seed_xyz: Tensor, seed_inds: Tensor, to
                 same = seed_obj[sl, None] == labels.point_object[None, :]
                 best[sl], m[sl] = torch.where(same, d2, torch.full_like(d2, float("inf"))).min(dim=1)
             dist = best.sqrt()
-        pos = (seed_obj >= 0) & torch.isfinite(dist) & (dist < match_radius)
+        on_object = (seed_obj >= 0) & (seed_obj < labels.view_map.shape[0])
+        pos = on_object & torch.isfinite(dist) & (dist < match_radius)
         m = torch.where(pos, m, torch.zeros_like(m))
         if labels.points.shape[0] == 0:
             zeros = torch.zeros
             return {
-                "objectness": zeros(s_n, dtype=torch.long, device=dev),
+                "objectness": on_object.long(),
+                "label_mask": pos,
                 "view_score": zeros(s_n, n_views, device=dev),
                 "score": zeros(s_n, num_angle, num_depth, device=dev),
                 "width_table": zeros(s_n, num_angle, num_depth, device=dev),
@@ -212,7 +217,8 @@ def seed_targets(labels: PreparedLabels, seed_xyz: Tensor, seed_inds: Tensor, to
         crop_center = torch.where(pos[:, None], labels.points[m], seed_xyz.detach().float())
         f = pos.to(torch.float32)
         return {
-            "objectness": pos.long(),
+            "objectness": on_object.long(),
+            "label_mask": pos,
             "view_score": view_score * f[:, None],
             "score": table * f[:, None, None],
             "width_table": wtab * f[:, None, None],

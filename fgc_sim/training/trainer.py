@@ -43,13 +43,20 @@ class TrainConfig:
     depth_classification: bool | None = None  # None: the model's default ("ours" vs "ours, no depth")
     max_minutes: float | None = None  # stop (and save) after this much wall time
     device: str = "auto"
+    #: Fraction of labelled seeds whose RD-head crop uses their best labelled view instead
+    #: of the predicted one (``GraspNetwork.forward``); 0 is GraspNet's scheme.
+    teacher_views: float = 0.5
+    #: ``LossConfig.view_positive_weight``: weight of view-score targets > 0.
+    view_positive_weight: float = 10.0
 
     def net_config(self):
         return make_config(self.model, self.preset, depth_classification=self.depth_classification)
 
     def loss_config(self) -> LossConfig:
-        # The baseline trains angle/width only on seeds whose best label beats 0.1 (Fang et al.).
-        return LossConfig(graspable_threshold=0.1) if self.model == "baseline" else LossConfig()
+        # The baseline trains angle/width only on seeds whose best label beats 0.1 (Fang et al.);
+        # FGC on seeds with any grasp at the cropped view (an all-zero table has no angle to learn).
+        threshold = 0.1 if self.model == "baseline" else 0.0
+        return LossConfig(graspable_threshold=threshold, view_positive_weight=self.view_positive_weight)
 
 
 @dataclass
@@ -107,11 +114,12 @@ def train(cfg: TrainConfig, out: Path, resume: bool = True, progress: bool = Tru
         batches = [order[i:i + cfg.batch_size] for i in range(0, len(order), cfg.batch_size)]
         bar = tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not progress)
         epoch_rows = []
+        views = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, epoch, 1]).generate_state(1)[0]))
         for batch in bar:
             samples = [data.sample(int(i), epoch) for i in batch]
             points = torch.stack([s.points for s in samples]).to(device)
             labels = [_to_device(s.labels, device) for s in samples]
-            end = model(points, labels)
+            end = model(points, labels, teacher_views=cfg.teacher_views, generator=views)
             loss, stats = compute_loss(end, loss_cfg)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
