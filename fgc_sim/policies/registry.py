@@ -27,6 +27,8 @@ BUILTIN: dict[str, str] = {
     "graspnet-hpm": "fgc_sim.policies.network:graspnet_hpm",
     "graspnet-fcm": "fgc_sim.policies.network:graspnet_fcm",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
+    # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
+    "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
 }
 
 _registered: dict[str, Callable[..., Any]] = {}
