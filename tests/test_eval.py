@@ -205,3 +205,22 @@ def test_vgn_episode_reports_gsr_and_dr(tmp_path):
     table = (tmp_path / "table_clutter.md").read_text()
     assert "GSR" in table and "DR" in table
     assert not (tmp_path / "table_single.md").exists()
+
+
+def test_merge_puts_earlier_runs_side_by_side(tiny_run, tmp_path, capsys):
+    other = tmp_path / "random"
+    _run(other, "--seed", "3", policy=_policy("random"))
+    out = tmp_path / "merged"
+    assert cli.main(["--merge", str(tiny_run), str(other), "--out", str(out)]) == 0
+    merged = load(out / "results.json")
+    a, b = load(tiny_run / "results.json"), load(other / "results.json")
+    assert [p["label"] for p in merged["policies"]] == [a["policies"][0]["label"], b["policies"][0]["label"]]
+    assert merged["policies"][1] == b["policies"][0]  # records carried over untouched
+    table = (out / "table_single.md").read_text()
+    assert all(f"**{p['label']}**" in table for p in merged["policies"])
+    assert "merged (nothing re-run)" in (out / "summary.md").read_text()
+    # A run with another seed is a different protocol: refused, naming the setting, nothing written.
+    third = tmp_path / "seed4"
+    _run(third, "--seed", "4", "--protocol", "single", policy=_policy("random"))
+    assert cli.main(["--merge", str(tiny_run), str(third), "--out", str(tmp_path / "bad")]) == 2
+    assert "setting" in capsys.readouterr().err and not (tmp_path / "bad").exists()

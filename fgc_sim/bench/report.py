@@ -157,7 +157,10 @@ def summary(results: dict[str, Any], command: str, run_info: dict[str, Any]) -> 
         scenes = ", ".join(f"{s['name']} ({s['attempts']} x {s['rounds']} rounds)" for s in cfg["clutter"]["scenes"])
         lines.append(f"- clutter ({cfg['clutter']['episode']} episodes): {scenes}")
     lines.append(f"- objects: {cfg['objects_dir'] or 'embedded procedural stand-ins'}")
-    lines.append(f"- workers: {run_info.get('workers')}, wall time {run_info.get('wall_time', 0.0):.1f} s")
+    if run_info.get("merged_from"):
+        lines.append(f"- merged (nothing re-run) from: {', '.join(f'`{m}`' for m in run_info['merged_from'])}")
+    else:
+        lines.append(f"- workers: {run_info.get('workers')}, wall time {run_info.get('wall_time', 0.0):.1f} s")
     lines += ["", PAPER_NOTE, ""]
     single = single_table(results)
     if single:

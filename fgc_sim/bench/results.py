@@ -92,3 +92,35 @@ def write_text_atomic(path: Path, text: str) -> None:
 def load(path: str | Path) -> dict[str, Any]:
     with open(path, encoding="utf-8") as fh:
         return json.load(fh)
+
+
+def merge(parts: list[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
+    """One results structure holding the policies of several runs, for side-by-side tables.
+
+    ``parts`` are ``(source, results)`` pairs. Why a check: rows of one table must come from
+    the same protocol, so every setting except the policy list (seed, strictness, objects,
+    attempts, scenes, episode) has to agree; a mismatch raises naming the source and the
+    setting. A policy label that appears twice keeps its first occurrence.
+    """
+    if not parts:
+        raise ValueError("nothing to merge")
+    first_source, first = parts[0]
+    keys = [k for k in first["config"] if k != "policies"]
+    config = {**first["config"], "policies": []}
+    out: dict[str, Any] = {"format": FORMAT, "partial": False, "config": config, "policies": []}
+    seen: set[str] = set()
+    for source, res in parts:
+        if res.get("format") != FORMAT:
+            raise ValueError(f"{source}: not an fgc-sim-eval results file (format {res.get('format')!r})")
+        for k in keys:
+            if res["config"].get(k) != first["config"].get(k):
+                raise ValueError(f"{source}: setting {k!r} differs from {first_source}: "
+                                 f"{res['config'].get(k)!r} vs {first['config'].get(k)!r}")
+        out["partial"] = out["partial"] or bool(res.get("partial"))
+        for spec, entry in zip(res["config"]["policies"], res["policies"]):
+            if entry["label"] in seen:
+                continue
+            seen.add(entry["label"])
+            config["policies"].append(spec)
+            out["policies"].append(entry)
+    return out

@@ -70,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--video", nargs="?", const="", default=None, metavar="DIR",
                      help="MP4s of the first attempt per object / scene (default folder: <out>/videos)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--merge", nargs="+", metavar="DIR",
+                     help="run nothing: write side-by-side tables (into --out) of the policies in these "
+                          "earlier output folders, which must share every protocol setting")
     return p
 
 
@@ -232,6 +235,32 @@ def _print_headline(results: dict[str, Any], out: Path) -> None:
     print(f"wrote {out / 'summary.md'} (results.json, tables, success.png)")
 
 
+def merge_folders(folders: list[str], out: Path | None, argv: list[str]) -> int:
+    """``--merge``: tables of several earlier runs side by side, without running anything."""
+    from fgc_sim.bench import results as res
+    from fgc_sim.bench.evaluate import write_outputs
+
+    if out is None:
+        print("fgc-sim-eval: --merge needs --out", file=sys.stderr)
+        return 2
+    parts = []
+    for folder in folders:
+        path = Path(folder) / "results.json"
+        if not path.is_file():
+            print(f"fgc-sim-eval: {path} not found (run fgc-sim-eval --out {folder} first)", file=sys.stderr)
+            return 2
+        parts.append((str(folder), res.load(path)))
+    try:
+        merged = res.merge(parts)
+    except ValueError as exc:
+        print(f"fgc-sim-eval: cannot merge: {exc}", file=sys.stderr)
+        return 2
+    run_info = {"command": shlex.join(["fgc-sim-eval", *argv]), "merged_from": [str(f) for f in folders]}
+    write_outputs(merged, run_info, out)
+    _print_headline(merged, out)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = _parser()
@@ -241,6 +270,8 @@ def main(argv: list[str] | None = None) -> int:
 
         print("\n".join(registry.available()))
         return 0
+    if args.merge:
+        return merge_folders(args.merge, Path(args.out) if args.out else None, argv)
     if os.getcwd() not in sys.path and "" not in sys.path:
         sys.path.insert(0, os.getcwd())  # --policy mymodule:MyPolicy from the current folder (spawned workers inherit it)
     try:

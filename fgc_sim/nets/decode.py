@@ -12,9 +12,10 @@ Per seed whose objectness argmax is 1 (``fgc_sim.grasp.grasp_row`` layout, objec
   ``parse_row`` rejects it), height 0.02, translation = the seed, rotation =
   ``viewpoint_to_matrix(approach, angle)`` (``fgc_sim.grasp.views`` convention).
 
-Then, as the authors' test script does: grasp NMS (0.03 m and 30 degrees, greedy in score
-order), a model-free collision check against the voxelised input cloud, and the top k
-(50) by score.
+Then a model-free collision check against the voxelised input cloud, grasp NMS (0.03 m
+and 30 degrees, greedy in score order) and the top k (50) by score. The authors' test
+script runs NMS before the collision check (``collision_before_nms=False``); checking
+first keeps the feasible neighbours of a colliding winner.
 
 The collision model is an RG2-sized parallel gripper (numbers of ``assets/ur3_rg2.xml``,
 the same as ``fgc_sim.policies.gripper_check.RG2Geometry``), in the grasp frame (x
@@ -73,6 +74,10 @@ class DecodeConfig:
     #: (the authors' rule: 0.01, which is about 2 points for their smaller boxes).
     collision_thresh: float | None = None
     gripper: CollisionGripper = field(default_factory=CollisionGripper)
+    #: Drop colliding grasps before NMS (True), so NMS picks among feasible grasps, or after
+    #: it as the authors' test script does (False), where a colliding winner suppresses its
+    #: feasible neighbours and the scene is left with fewer grasps.
+    collision_before_nms: bool = True
     #: Keep the best k after NMS and collision (None: all).
     top_k: int | None = 50
 
@@ -212,10 +217,12 @@ def decode(end: dict[str, Any], cfg: DecodeConfig | None = None, depths: Sequenc
     cfg = cfg or DecodeConfig()
     out = []
     for i, rows in enumerate(raw_grasps(end, depths, cfg)):
+        cloud = clouds[i] if clouds is not None else end["input_xyz"][i].detach().cpu()
+        if cfg.collision and cfg.collision_before_nms and len(rows):
+            rows = rows[~collision_mask(rows, cloud, cfg)]
         if cfg.nms and len(rows):
             rows = rows[grasp_nms(rows, cfg.nms_translation, cfg.nms_rotation_deg)]
-        if cfg.collision and len(rows):
-            cloud = clouds[i] if clouds is not None else end["input_xyz"][i].detach().cpu()
+        if cfg.collision and not cfg.collision_before_nms and len(rows):
             rows = rows[~collision_mask(rows, cloud, cfg)]
         if cfg.top_k is not None:
             rows = rows[: cfg.top_k]
