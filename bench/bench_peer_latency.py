@@ -1,4 +1,4 @@
-"""CPU latency of ``plan()``: the peer ``contact-graspnet`` next to ``fgc-hpm``, same clouds.
+"""CPU latency of ``plan()``: the peer ``contact-graspnet`` next to FGC-GraspNet, same clouds.
 
     python bench/bench_peer_latency.py                          # 3 single + 2 clutter scenes, 1 thread
     python bench/bench_peer_latency.py --single 5 --clutter 5 --repeats 3 --threads 2
@@ -13,6 +13,13 @@ every call does the same work. A scene's time is the median over ``--repeats``; 
 takes the median and mean over scenes. Needs the ``cgn`` extra (see
 ``fgc_sim.policies.contact_graspnet``). Prints a Markdown table.
 
+Three policies: ``contact-graspnet``, the shipped ``fgc-hpm`` (``cpu`` preset) and
+FGC-GraspNet at the ``paper`` preset (20,000 input points, 1024 seeds) with freshly
+initialised weights, written to a temporary checkpoint and run through the same
+``NetworkPolicy``: its latency is what matters here (issue goal: no slower than
+Contact-GraspNet on the same cloud), its grasps are meaningless. Random weights mark about
+half the seeds as objects, so its decode does at least as much work as a trained one's.
+
 On a shared machine use ``--threads 1``: with two torch threads on two busy cores the
 pointops queries slow down several-fold (OpenMP workers waiting on each other).
 """
@@ -24,6 +31,7 @@ import platform
 import shlex
 import statistics
 import sys
+import tempfile
 import time
 
 import gymnasium
@@ -33,7 +41,21 @@ import torch
 import fgc_sim  # noqa: F401  (registers the environments)
 from fgc_sim.policies import registry
 
-POLICIES = ("contact-graspnet", "fgc-hpm")
+POLICIES = ("contact-graspnet", "fgc-hpm", "fgc-paper")
+
+
+def load_policy(name: str, threads: int, tmp: str):
+    """A policy by registry name, or ``fgc-paper``: the paper preset, random init (latency only)."""
+    if name != "fgc-paper":
+        return registry.load(name, seed=0, threads=threads)
+    from fgc_sim.nets import build_model, make_config
+    from fgc_sim.policies.network import NetworkPolicy
+
+    torch.manual_seed(0)
+    net = build_model(make_config("fgc", "paper")).eval()
+    path = f"{tmp}/fgc-paper.pt"
+    torch.save(net.checkpoint(), path)
+    return NetworkPolicy(path, seed=0, threads=threads, name=name)
 
 
 def render_clouds(n_single: int, n_clutter: int) -> list[tuple[str, dict[str, np.ndarray]]]:
@@ -57,8 +79,8 @@ def render_clouds(n_single: int, n_clutter: int) -> list[tuple[str, dict[str, np
     return scenes
 
 
-def time_policy(name: str, scenes, repeats: int, threads: int) -> tuple[list[float], list[int]]:
-    policy = registry.load(name, seed=0, threads=threads)
+def time_policy(name: str, scenes, repeats: int, threads: int, tmp: str) -> tuple[list[float], list[int]]:
+    policy = load_policy(name, threads, tmp)
     policy.reset(None, seed=0)
     policy.plan(scenes[0][1])  # warm-up
     times, counts = [], []
@@ -87,22 +109,27 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     scenes = render_clouds(args.single, args.clutter)
     t_render = time.perf_counter() - t0
-    results = {name: time_policy(name, scenes, args.repeats, args.threads) for name in POLICIES}
-    cgn_t, cgn_n = results["contact-graspnet"]
-    fgc_t, fgc_n = results["fgc-hpm"]
+    with tempfile.TemporaryDirectory() as tmp:
+        results = {name: time_policy(name, scenes, args.repeats, args.threads, tmp) for name in POLICIES}
 
     cmd = " ".join(shlex.quote(a) for a in [sys.executable.rsplit("/", 1)[-1], *sys.argv])
     print(f"`{cmd}`\n")
     print(f"{platform.processor() or platform.machine()}, torch {torch.__version__}, {args.threads} thread(s), "
           f"{len(scenes)} clouds rendered in {t_render:.1f} s, median of {args.repeats} plan() per scene "
-          "after one warm-up\n")
-    print("| scene | points | contact-graspnet s (rows) | fgc-hpm s (rows) | cgn / fgc |")
-    print("|---|---:|---:|---:|---:|")
-    for (label, obs), tc, nc, tf, nf in zip(scenes, cgn_t, cgn_n, fgc_t, fgc_n):
-        print(f"| {label} | {int(obs['points_mask'].sum())} | {tc:.2f} ({nc}) | {tf:.2f} ({nf}) | {tc / tf:.1f} |")
+          "after one warm-up; fgc-paper = paper preset, random weights (latency only)\n")
+    others = POLICIES[1:]
+    print("| scene | points | " + " | ".join(f"{n} s (rows)" for n in POLICIES) + " | "
+          + " | ".join(f"{n} / cgn" for n in others) + " |")
+    print("|---|---:|" + "---:|" * (len(POLICIES) + len(others)))
+    cgn_t = results[POLICIES[0]][0]
+    for i, (label, obs) in enumerate(scenes):
+        cells = [f"{results[n][0][i]:.2f} ({results[n][1][i]})" for n in POLICIES]
+        ratios = [f"{results[n][0][i] / cgn_t[i]:.2f}" for n in others]
+        print(f"| {label} | {int(obs['points_mask'].sum())} | " + " | ".join(cells + ratios) + " |")
     for stat, fn in (("median", statistics.median), ("mean", statistics.fmean)):
-        c, f = fn(cgn_t), fn(fgc_t)
-        print(f"| **{stat}** | | **{c:.2f}** | **{f:.2f}** | **{c / f:.1f}** |")
+        vals = {n: fn(results[n][0]) for n in POLICIES}
+        cells = [f"**{vals[n]:.2f}**" for n in POLICIES] + [f"**{vals[n] / vals[POLICIES[0]]:.2f}**" for n in others]
+        print(f"| **{stat}** | | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -70,3 +70,14 @@ def test_ap_on_test_splits(tiny_data: Path, trained: Path):
 def test_precision_keeps_k_as_denominator():
     p = precision_at_k(np.array([0.9, 0.0]), 0.5, top_k=4)
     np.testing.assert_allclose(p, [1.0, 0.5, 1 / 3, 0.25])
+
+
+def test_model_card_records_the_training_scheme(trained: Path, tiny_data: Path, tmp_path: Path):
+    from fgc_sim.training.model_card import ship
+
+    dest = ship(trained, tmp_path / "fgc-hpm", "fgc-hpm", ["fgc-sim-train --epochs 2"], tiny_data)
+    card = (dest / "README.md").read_text()
+    assert (dest / "model.pt").read_bytes() == (trained / "model.pt").read_bytes()
+    assert "fgc-sim-train --epochs 2" in card and "**HPM** labels" in card
+    assert "50% of labelled seeds at their best labelled view" in card  # TrainConfig default
+    assert "| view-loss weight of targets > 0 | 10 |" in card

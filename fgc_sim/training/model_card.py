@@ -33,6 +33,8 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
         f"| parameters | {summary['parameters']:,} |",
         f"| epochs / steps | {summary['epochs_done']} / {summary['steps']} (batch {tc['batch_size']}) |",
         f"| seed | {tc['seed']} |",
+        f"| training views (`--teacher-views`) | {_teacher(tc)} |",
+        f"| view-loss weight of targets > 0 | {tc.get('view_positive_weight', 1.0):g} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
         f"| loss per epoch | {per_epoch} |",
@@ -45,6 +47,13 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
                          f"AP0.7 {r['AP0.7']:.2f} ({r['views']} views) |")
     lines += ["", "Loss curves: `loss.png`. Success rates of this policy: `eval/` tables.", ""]
     return "\n".join(lines)
+
+
+def _teacher(tc: dict[str, Any]) -> str:
+    share = tc.get("teacher_views", 0.0)
+    if not share:
+        return "predicted top view (GraspNet's scheme)"
+    return f"{share:.0%} of labelled seeds at their best labelled view, the rest at the predicted one"
 
 
 def ship(run_dir: Path, dest: Path, name: str, commands: list[str], dataset_root: Path,
