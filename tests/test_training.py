@@ -81,3 +81,29 @@ def test_model_card_records_the_training_scheme(trained: Path, tiny_data: Path, 
     assert "fgc-sim-train --epochs 2" in card and "**HPM** labels" in card
     assert "50% of labelled seeds at their best labelled view" in card  # TrainConfig default
     assert "| view-loss weight of targets > 0 | 10 |" in card
+
+
+def test_ap_cli_keep_adds_rows_and_refuses_other_settings(tiny_data: Path, tmp_path: Path):
+    from fgc_sim.cli import ap as ap_cli
+    from fgc_sim.policies import registry
+    from fgc_sim.policies.base import BasePolicy, empty_plan
+
+    class NoGrasp(BasePolicy):
+        name = "no-grasp"
+
+        def plan(self, observation):
+            return empty_plan()
+
+    registry.register("no-grasp-test", NoGrasp)
+    out = tmp_path / "ap"
+    base = ["--data", str(tiny_data), "--out", str(out)]
+    assert ap_cli.main([*base, "--policies", "random"]) == 0
+    assert ap_cli.main([*base, "--policies", "no-grasp-test", "--keep"]) == 0
+    saved = json.loads((out / "ap.json").read_text())
+    assert list(saved["results"]) == ["random", "no-grasp-test"]
+    assert saved["results"]["no-grasp-test"]["test_seen"]["mAP"] == 0.0
+    assert saved["commands"]["random"] != saved["commands"]["no-grasp-test"]
+    table = (out / "table_ap.md").read_text()
+    assert "| random |" in table and "| no-grasp-test |" in table and "Commands" in table
+    assert ap_cli.main([*base, "--policies", "random", "--keep", "--metric", "fcm"]) == 2  # other ground truth
+    assert json.loads((out / "ap.json").read_text()) == saved  # nothing lost

@@ -29,15 +29,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--metric", choices=("hpm", "fcm"), default="hpm", help="label score used as ground truth")
     p.add_argument("--max-views", type=int, default=None, help="views per split (default all)")
     p.add_argument("--out", type=Path, default=Path("eval/ap"))
+    p.add_argument("--keep", action="store_true",
+                   help="keep the other policies already in OUT/ap.json (same metric and views) and "
+                        "(re)run only the named ones; each row records the command that produced it")
     return p
 
 
-def render(results: dict, metric: str, command: str) -> str:
+def render(results: dict, metric: str, commands: dict[str, str]) -> str:
     from fgc_sim.bench.ap import SPLITS
 
     head = "| policy | " + " | ".join(f"{s.removeprefix('test_')} mAP | AP0.3 | AP0.7" for s in SPLITS) + " |"
+    distinct = list(dict.fromkeys(commands.values()))
+    if len(distinct) == 1:
+        produced = [f"Command: `{distinct[0]}`"]
+    else:
+        produced = ["Commands (the rows were run at different times):", "",
+                    *[f"- {', '.join(n for n, c in commands.items() if c == cmd)}: `{cmd}`" for cmd in distinct]]
     lines = [f"# AP on the simulator's test views ({metric.upper()} labels as ground truth)", "",
-             f"Command: `{command}`", "", head, "|---|" + "---|" * (3 * len(SPLITS))]
+             *produced, "", head, "|---|" + "---|" * (3 * len(SPLITS))]
     for name, res in results.items():
         cells = [f"{res[s]['mAP']:.2f} | {res[s]['AP0.3']:.2f} | {res[s]['AP0.7']:.2f}" for s in SPLITS]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
@@ -50,12 +59,34 @@ def render(results: dict, metric: str, command: str) -> str:
     return "\n".join(lines)
 
 
+def _previous(path: Path, metric: str, max_views: int | None) -> tuple[dict, dict[str, str]]:
+    """Rows of an earlier ``ap.json`` that ``--keep`` may reuse (same metric and view budget)."""
+    if not path.is_file():
+        return {}, {}
+    old = json.loads(path.read_text())
+    if old.get("metric") != metric or old.get("max_views") != max_views:
+        raise ValueError(f"{path} was made with metric {old.get('metric')!r}, max_views {old.get('max_views')!r}; "
+                         f"this run uses {metric!r}, {max_views!r}: use another --out or drop --keep")
+    results = old.get("results", {})
+    commands = old.get("commands") or {name: old.get("command", "?") for name in results}
+    return results, commands
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from fgc_sim.bench.ap import evaluate_ap
+    from fgc_sim.cache import atomic_write
     from fgc_sim.policies import load
 
-    results = {}
+    command = "fgc-sim-ap " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    out_json = args.out / "ap.json"
+    results, commands = {}, {}
+    if args.keep:
+        try:
+            results, commands = _previous(out_json, args.metric, args.max_views)
+        except ValueError as exc:
+            print(f"fgc-sim-ap: {exc}", file=sys.stderr)
+            return 2
     for name in args.policies:
         try:
             policy = load(name)
@@ -63,12 +94,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"fgc-sim-ap: cannot load policy {name!r}: {exc}", file=sys.stderr)
             return 2
         results[name] = evaluate_ap(policy, args.data, metric=args.metric, max_views=args.max_views)
-    command = "fgc-sim-ap " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+        commands[name] = command
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "ap.json").write_text(json.dumps({"command": command, "metric": args.metric, "results": results},
-                                                 indent=1) + "\n")
-    table = render(results, args.metric, command)
-    (args.out / "table_ap.md").write_text(table)
+    payload = {"metric": args.metric, "max_views": args.max_views, "commands": commands, "results": results}
+    atomic_write(out_json, lambda p: p.write_text(json.dumps(payload, indent=1) + "\n"))
+    table = render(results, args.metric, commands)
+    atomic_write(args.out / "table_ap.md", lambda p: p.write_text(table))
     print(table)
     return 0
 
