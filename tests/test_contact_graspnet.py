@@ -11,10 +11,16 @@ import numpy as np
 import pytest
 import torch
 
-pytest.importorskip("cgn_pytorch")
+from fgc_sim.policies import contact_graspnet as cgn  # noqa: E402
+
+# Through the adapter, which stands in for meshcat (imported by cgn_pytorch, used only by its
+# visualisers): a bare ``importorskip("cgn_pytorch")`` would skip wherever meshcat is absent.
+try:
+    cgn.import_cgn()
+except ImportError as error:  # the ``cgn`` extra is not installed
+    pytest.skip(f"contact-graspnet extra not installed: {error}", allow_module_level=True)
 
 from fgc_sim.grasp.grasp_row import MAX_WIDTH, ROW_SIZE, SCORE, parse_row  # noqa: E402
-from fgc_sim.policies import contact_graspnet as cgn  # noqa: E402
 from fgc_sim.sim import robot  # noqa: E402
 
 #: What the executor uses: the RG2 TCP (pad centre) sits this far behind the fingertips.
