@@ -183,3 +183,12 @@ def test_gripper_checks():
     assert points_in_gripper(on_finger, rot, centre, width, depth)[0]
     assert points_in_gripper(in_path, rot, centre, width, depth, swept=True)[0]
     assert not points_in_gripper(in_path, rot, centre, width, depth, swept=False)[0]
+
+
+def test_load_passes_a_name_keyword_to_the_policy():
+    """``--policy-arg name=...`` reaches the constructor instead of clashing with load()'s own name."""
+    from fgc_sim.policies.network import policies_dir
+
+    policy = policies.load("fgc_sim.policies.network:NetworkPolicy", checkpoint=str(policies_dir() / "fgc-hpm" / "model.pt"),
+                  name="my-checkpoint")
+    assert policy.name == "my-checkpoint"

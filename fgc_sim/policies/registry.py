@@ -76,8 +76,12 @@ def resolve(name: str) -> Callable[..., Any]:
     raise KeyError(f"unknown policy {name!r}; available: {', '.join(available())}, or 'module:Class'")
 
 
-def load(name: str, **kwargs: Any) -> Any:
-    """Instantiate a policy by name, e.g. ``load("antipodal-heuristic", seed=0)``."""
+def load(name: str, /, **kwargs: Any) -> Any:
+    """Instantiate a policy by name, e.g. ``load("antipodal-heuristic", seed=0)``.
+
+    ``name`` is positional-only so that a policy's own ``name=`` keyword (a display name,
+    as ``NetworkPolicy`` takes) passes through ``--policy-arg name=...`` to the constructor.
+    """
     policy = resolve(name)(**kwargs)
     if not callable(getattr(policy, "plan", None)):
         raise TypeError(f"policy {name!r} has no plan(observation) method")
