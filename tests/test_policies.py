@@ -189,6 +189,6 @@ def test_load_passes_a_name_keyword_to_the_policy():
     """``--policy-arg name=...`` reaches the constructor instead of clashing with load()'s own name."""
     from fgc_sim.policies.network import policies_dir
 
-    policy = policies.load("fgc_sim.policies.network:NetworkPolicy", checkpoint=str(policies_dir() / "fgc-hpm" / "model.pt"),
-                  name="my-checkpoint")
+    checkpoint = str(policies_dir() / "fgc-hpm" / "model.pt")
+    policy = policies.load("fgc_sim.policies.network:NetworkPolicy", checkpoint=checkpoint, name="my-checkpoint")
     assert policy.name == "my-checkpoint"

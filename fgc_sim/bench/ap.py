@@ -98,17 +98,29 @@ def view_observation(shard: dict[str, np.ndarray], view: int) -> dict[str, np.nd
             "depth": np.zeros((480, 640), np.float32)}
 
 
-def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
-                max_views: int | None = None, progress: bool = True) -> dict[str, Any]:
-    """AP table entries for ``policy`` on the dataset under ``root``."""
+def dataset_label_params(root: Path) -> Any:
+    """The label parameters the dataset under ``root`` was generated with."""
     import json
-
-    from tqdm import tqdm
 
     raw = json.loads((Path(root) / "dataset.json").read_text())["config"]
     raw["objects_per_scene"] = tuple(raw["objects_per_scene"])
-    config = DatasetConfig(**raw)
-    params = config.label_params()
+    return DatasetConfig(**raw).label_params()
+
+
+def shard_labels(shard: dict[str, np.ndarray], params: Any) -> SceneLabels:
+    """Ground-truth labels of one shard's objects, with their scene collisions unpacked."""
+    objs = [load_labelled_object(str(spec), params)[1] for spec in shard["objects"]]
+    colls = [np.unpackbits(shard[f"collision_{j}"])[: lab.fcm.size].reshape(lab.fcm.shape).astype(bool)
+             for j, lab in enumerate(objs)]
+    return SceneLabels(objs, shard["object_poses"], colls)
+
+
+def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
+                max_views: int | None = None, progress: bool = True) -> dict[str, Any]:
+    """AP table entries for ``policy`` on the dataset under ``root``."""
+    from tqdm import tqdm
+
+    params = dataset_label_params(root)
     results: dict[str, Any] = {}
     for split in splits:
         shards = sorted((Path(root) / split).glob("scene_*.npz"))
@@ -122,10 +134,7 @@ def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metri
         for s, v in tqdm(jobs, desc=f"AP {split}", disable=not progress):
             shard = read_shard(s)
             if s not in cache:
-                objs = [load_labelled_object(str(spec), params)[1] for spec in shard["objects"]]
-                colls = [np.unpackbits(shard[f"collision_{j}"])[: lab.fcm.size].reshape(lab.fcm.shape).astype(bool)
-                         for j, lab in enumerate(objs)]
-                cache = {s: SceneLabels(objs, shard["object_poses"], colls)}
+                cache = {s: shard_labels(shard, params)}
             if hasattr(policy, "reset"):
                 policy.reset(None, seed=len(per_view))
             rows = np.asarray(policy.plan(view_observation(shard, v)))[:TOP_K]

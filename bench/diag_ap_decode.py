@@ -1,0 +1,73 @@
+"""Why the learned policies' AP is low: grasps per view, label hits, and AP vs the collision check.
+
+    python bench/diag_ap_decode.py --data data/sim                 # fgc-hpm, test_seen, 1 / 3 / 10 / off
+    python bench/diag_ap_decode.py --data data/sim --policy graspnet-hpm --views 16
+
+For each ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
+policy plans on the split's views exactly as ``fgc-sim-ap`` does (``fgc_sim.bench.ap``),
+and the script prints: rows returned per view (min / median / max), how many of them lie
+within ``MATCH_RADIUS`` of a label point, how many of those have a positive label in their
+(view, angle, depth) cell, and the split's mAP. Diagnostic only: the committed tables use
+the policies' default decode (1 point).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fgc_sim.bench.ap import (MATCH_RADIUS, THRESHOLDS, TOP_K, dataset_label_params, label_scores,
+                              precision_at_k, shard_labels, view_observation)
+from fgc_sim.data.generate import read_shard
+from fgc_sim.grasp.grasp_row import TRANSLATION
+from fgc_sim.policies.registry import load
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, required=True, help="dataset root written by fgc-sim-dataset")
+    ap.add_argument("--policy", default="fgc-hpm")
+    ap.add_argument("--split", default="test_seen")
+    ap.add_argument("--views", type=int, default=None, help="first N views of the split (default all)")
+    ap.add_argument("--collision-points", type=int, nargs="+", default=[1, 3, 10, 0])
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    params = dataset_label_params(args.data)
+    shards = sorted((args.data / args.split).glob("scene_*.npz"))
+    if not shards:
+        sys.exit(f"no shards in {args.data / args.split}")
+    scenes = [read_shard(s) for s in shards]
+    jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
+    labels = {k: shard_labels(scenes[k], params) for k in {k for k, _ in jobs}}
+    policy = load(args.policy)
+    default = policy.decode_config
+    print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
+    print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
+    print("| collision check | rows / view (min / median / max) | rows | near a label point | positive cell | mAP |")
+    print("|---|---|---:|---:|---:|---:|")
+    for points in args.collision_points:
+        policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
+        counts, near, positive, precision = [], 0, 0, []
+        for i, (k, v) in enumerate(jobs):
+            policy.reset(None, seed=i)  # the seeds fgc-sim-ap uses
+            rows = np.asarray(policy.plan(view_observation(scenes[k], v)))[:TOP_K]
+            scores = label_scores(rows, labels[k], "hpm")
+            if len(rows):
+                near += int((labels[k].tree.query(rows[:, TRANSLATION])[0] <= MATCH_RADIUS).sum())
+            counts.append(len(rows))
+            positive += int((scores > 0).sum())
+            precision.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
+        m_ap = 100 * np.stack(precision).mean()
+        name = f"{points} point(s)" if points else "off"
+        print(f"| {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
+              f"{positive} | {m_ap:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
