@@ -28,7 +28,7 @@ from fgc_sim.nets import (
     raw_grasps,
 )
 from fgc_sim.nets.backbone import FeaturePropagation, PointNet2Backbone, SetAbstraction
-from fgc_sim.nets.decode import collision_mask, voxelize
+from fgc_sim.nets.decode import collision_mask, filter_rows, voxelize
 from fgc_sim.nets.geometry import approach_frames, rotation_angle, template_views, viewpoint_to_matrix
 from fgc_sim.nets.heads import ApproachNet, CloudCrop, LocalAttention, OperationNet
 from fgc_sim.nets.synthetic import box_scene
@@ -439,6 +439,45 @@ def test_decode_returns_valid_sorted_rows():
     inner_table = (survivors[:, 15] > 0.6 - 1e-4) & (np.abs(survivors[:, 13]) < 0.2) & (np.abs(survivors[:, 14]) < 0.15)
     on_box = survivors[:, 15] < 0.6 - 1e-3
     assert on_box.sum() >= 2 and not inner_table.any()
+
+
+
+def test_forward_views_rank_zero_is_forward_and_ranks_follow_view_scores():
+    torch.manual_seed(0)
+    net = FGCGraspNet(preset="cpu", num_points=1024).eval()
+    pts = _scene_points(1024, b=1)
+    with torch.no_grad():
+        plain = net(pts)
+        ranks = net.forward_views(pts, views_per_seed=3)
+    assert len(ranks) == 3
+    torch.testing.assert_close(ranks[0]["grasp_score"], plain["grasp_score"])
+    torch.testing.assert_close(ranks[0]["top_view"], plain["top_view"])
+    order = plain["view_score"].argsort(dim=2, descending=True)
+    for r, end in enumerate(ranks):
+        assert torch.equal(end["top_view"], order[..., r])
+        torch.testing.assert_close(end["approach"], -net.views[order[..., r]])
+    assert not torch.equal(ranks[1]["grasp_score"], ranks[0]["grasp_score"])  # other crops, other scores
+    with pytest.raises(ValueError, match="views_per_seed"):
+        net.forward_views(pts, views_per_seed=0)
+
+
+def test_filter_rows_matches_decode_on_shuffled_candidates():
+    torch.manual_seed(0)
+    sc = box_scene(n_points=20000, n_boxes=3, seed=2, labels=False)
+    sub = np.random.default_rng(0).choice(20000, 1024, replace=False)
+    net = FGCGraspNet(preset="cpu", num_points=1024).eval()
+    with torch.no_grad():
+        end = net(torch.from_numpy(sc.cloud[sub])[None])
+    end["objectness"][:, 1] += 100.0
+    end["approach"][:] = torch.tensor([0.0, 0.0, 1.0])
+    end["grasp_width"][:] = 0.08 / 1.2
+    cfg = DecodeConfig(top_k=30)
+    expected = decode(end, cfg, depths=net.cfg.depths, clouds=[sc.cloud])[0]
+    raw = raw_grasps(end, net.cfg.depths, cfg)[0]
+    shuffled = raw[np.random.default_rng(1).permutation(len(raw))]
+    got = filter_rows(shuffled, sc.cloud, cfg)
+    np.testing.assert_allclose(got[:, 0], expected[:, 0])
+    assert len(got) == len(expected) > 0
 
 
 def _nms_reference(rows, dist, deg):

@@ -14,6 +14,8 @@ import fgc_sim
 from fgc_sim.bench.ap import evaluate_ap, precision_at_k
 from fgc_sim.data.generate import DatasetConfig, generate_dataset
 from fgc_sim.grasp.grasp_row import parse_row
+from fgc_sim.nets.decode import DecodeConfig
+from fgc_sim.nets.model import load_checkpoint
 from fgc_sim.policies.network import NetworkPolicy
 from fgc_sim.training.trainer import TrainConfig, train
 
@@ -59,6 +61,50 @@ def test_trained_checkpoint_plans_valid_world_rows(trained: Path):
     assert np.all(np.diff(rows[:, 0]) <= 0)
     for row in rows:
         parse_row(row)
+
+
+
+def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path: Path):
+    """passes / views_per_seed pool more candidates; 1 / 1 is the plain single-pass decode."""
+    env = gym.make(fgc_sim.SINGLE_ID)
+    obs, _ = env.reset(seed=0, options={"object_id": 58})
+    env.close()
+    # Two training steps leave objectness at "background" and widths near 0 everywhere:
+    # push them to "object" and 5 cm so that every seed yields a candidate.
+    net = load_checkpoint(str(trained / "model.pt"))
+    a, d = net.cfg.num_angle, net.cfg.num_depth
+    with torch.no_grad():
+        net.approach_net.net[-1].bias[1] += 100.0
+        net.operation.net[-1].bias[a * d + a: a * d + a + d] = 0.05
+    checkpoint = tmp_path / "model.pt"
+    torch.save(net.checkpoint(), checkpoint)
+    rows = {}
+    for passes, views in ((1, 1), (3, 2)):
+        policy = NetworkPolicy(checkpoint, passes=passes, views_per_seed=views)
+        policy.decode_config = DecodeConfig(nms=False, collision=False, top_k=None)  # the whole pool
+        rows[passes, views] = policy.plan(obs)
+    plain, wide = rows[1, 1], rows[3, 2]
+    assert len(plain) > 0 and len(wide) > len(plain)
+    # The first pass draws the same subsample, so the plain candidates are all in the pool.
+    assert {tuple(np.round(r, 9)) for r in plain} <= {tuple(np.round(r, 9)) for r in wide}
+    for row in wide:
+        parse_row(row)
+    first = NetworkPolicy(checkpoint, passes=3, views_per_seed=2).plan(obs)
+    np.testing.assert_array_equal(first, NetworkPolicy(checkpoint, passes=3, views_per_seed=2).plan(obs))
+    with pytest.raises(ValueError, match="passes"):
+        NetworkPolicy(checkpoint, passes=0)
+
+
+
+def test_default_passes_decode_the_paper_seed_count():
+    from fgc_sim.nets.config import make_config
+    from fgc_sim.policies.network import PAPER_SEEDS, default_passes
+
+    assert PAPER_SEEDS == make_config("fgc", "paper").num_seed
+    assert default_passes(make_config("fgc", "paper").num_seed) == 1
+    assert default_passes(make_config("fgc", "cpu").num_seed) == 4
+    assert default_passes(make_config("baseline", "cpu").num_seed) == 4
+    assert default_passes(4096) == 1
 
 
 def test_ap_on_test_splits(tiny_data: Path, trained: Path):

@@ -218,16 +218,29 @@ def decode(end: dict[str, Any], cfg: DecodeConfig | None = None, depths: Sequenc
     out = []
     for i, rows in enumerate(raw_grasps(end, depths, cfg)):
         cloud = clouds[i] if clouds is not None else end["input_xyz"][i].detach().cpu()
-        if cfg.collision and cfg.collision_before_nms and len(rows):
-            rows = rows[~collision_mask(rows, cloud, cfg)]
-        if cfg.nms and len(rows):
-            rows = rows[grasp_nms(rows, cfg.nms_translation, cfg.nms_rotation_deg)]
-        if cfg.collision and not cfg.collision_before_nms and len(rows):
-            rows = rows[~collision_mask(rows, cloud, cfg)]
-        if cfg.top_k is not None:
-            rows = rows[: cfg.top_k]
-        out.append(rows)
+        out.append(filter_rows(rows, cloud, cfg))
     return out
 
 
-__all__ = ["CollisionGripper", "DecodeConfig", "collision_mask", "decode", "grasp_nms", "raw_grasps", "voxelize"]
+def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None) -> np.ndarray:
+    """Candidate rows (any order) -> best first after collision check, NMS and top-k.
+
+    Shared by ``decode`` and by callers that pool candidates from several forward passes
+    or views (``fgc_sim.policies.network``) before filtering them together.
+    """
+    cfg = cfg or DecodeConfig()
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    rows = rows[np.argsort(-rows[:, SCORE], kind="stable")]
+    if cfg.collision and cfg.collision_before_nms and len(rows):
+        rows = rows[~collision_mask(rows, cloud, cfg)]
+    if cfg.nms and len(rows):
+        rows = rows[grasp_nms(rows, cfg.nms_translation, cfg.nms_rotation_deg)]
+    if cfg.collision and not cfg.collision_before_nms and len(rows):
+        rows = rows[~collision_mask(rows, cloud, cfg)]
+    if cfg.top_k is not None:
+        rows = rows[: cfg.top_k]
+    return rows
+
+
+__all__ = ["CollisionGripper", "DecodeConfig", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
+           "voxelize"]

@@ -128,6 +128,27 @@ class GraspNetwork(nn.Module):
         end["targets"] = tg
         return self.stage2(end, tg["crop_center"], tg["crop_rot"])
 
+    def forward_views(self, points: Tensor, views_per_seed: int = 1) -> list[dict[str, Any]]:
+        """Inference at each seed's ``views_per_seed`` best views: one output dict per view rank.
+
+        Rank 0 is ``forward(points)``. Why more: a seed's top view is often not one that holds a
+        grasp (the view scores are learned from sparse labels), while its second or third
+        often does; the RD-head scores each candidate and the decode keeps the best. Stage 1
+        runs once; stage 2 once per rank.
+        """
+        if views_per_seed < 1:
+            raise ValueError(f"views_per_seed must be >= 1, not {views_per_seed}")
+        end = self.stage1(points)
+        ranked = end["view_score"].topk(min(views_per_seed, self.cfg.num_view), dim=2).indices  # (B, S, k)
+        outs = []
+        for r in range(ranked.shape[2]):
+            view = ranked[..., r]
+            approach = -self.views[view]
+            e = dict(end, top_view=view, top_view_score=end["view_score"].gather(2, view[..., None])[..., 0],
+                     approach=approach, view_rot=approach_frames(approach))
+            outs.append(self.stage2(e, e["seed_xyz"], e["view_rot"]))
+        return outs
+
     # -- bookkeeping ---------------------------------------------------------------------
 
     def num_parameters(self) -> int:

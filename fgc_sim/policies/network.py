@@ -5,6 +5,15 @@ cloud is moved into the camera frame with the extrinsics, subsampled to the mode
 size (seeded), run through the network, decoded (NMS 3 cm / 30 deg, collision check of the
 gripper against the cloud, top-k), and the rows are moved back to the world frame.
 
+Two inference options widen the candidate pool before that filter: ``passes`` runs the
+network on that many independent random subsamples of the cloud (other seeds each time),
+``views_per_seed`` decodes each seed at its k best predicted views. Candidates from all
+passes and views go through one collision check, NMS and top-k. The default number of
+passes decodes as many seeds as the paper's network has (1024): 1 for the ``paper``
+preset (GraspNet's single pass), 4 for the ``cpu`` preset's 256 seeds, of which only about
+60 lie on objects and a handful survive the collision check in one pass. One view per
+seed is GraspNet's and the default. Measured effect on success and AP: docs/networks.md.
+
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
 ``graspnet-fcm`` are registered by name.
@@ -29,12 +38,25 @@ def policies_dir() -> Path:
     return PROJECT_ROOT / "policies"
 
 
+#: Seeds the paper's network decodes per cloud; smaller presets make up for it with passes.
+PAPER_SEEDS = 1024
+
+
+def default_passes(num_seed: int) -> int:
+    """Forward passes that decode about ``PAPER_SEEDS`` seeds in all (at least 1)."""
+    return max(1, round(PAPER_SEEDS / num_seed))
+
+
 class NetworkPolicy(BasePolicy):
     """A checkpoint written by ``fgc-sim-train`` (``model.pt``) as a policy."""
 
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
-                 name: str | None = None, threads: int | None = None):
+                 name: str | None = None, threads: int | None = None, passes: int | None = None,
+                 views_per_seed: int = 1):
         super().__init__(seed)
+        if (passes is not None and passes < 1) or views_per_seed < 1:
+            raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
+        self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
 
@@ -47,11 +69,12 @@ class NetworkPolicy(BasePolicy):
                                    ("cpu" if device == "auto" else device))
         self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
         self.decode_config = DecodeConfig(top_k=top_k)
+        self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        from fgc_sim.nets.decode import decode
+        from fgc_sim.nets.decode import filter_rows, raw_grasps
 
         mask = observation["points_mask"].astype(bool)
         world = observation["points"][mask].astype(np.float64)
@@ -61,11 +84,14 @@ class NetworkPolicy(BasePolicy):
         world_to_cam = np.linalg.inv(cam_to_world)
         cloud = (world @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]).astype(np.float32)
         n = self.model.cfg.num_points
-        pick = self.rng.choice(len(cloud), size=n, replace=len(cloud) < n)
+        candidates = []
         with torch.no_grad():
-            points = torch.from_numpy(cloud[pick]).to(self.device)[None]
-            end = self.model(points)
-            rows = decode(end, self.decode_config, depths=self.model.cfg.depths, clouds=[torch.from_numpy(cloud)])[0]
+            for _ in range(self.passes):
+                pick = self.rng.choice(len(cloud), size=n, replace=len(cloud) < n)
+                points = torch.from_numpy(cloud[pick]).to(self.device)[None]
+                for end in self.model.forward_views(points, self.views_per_seed):
+                    candidates.append(raw_grasps(end, self.model.cfg.depths, self.decode_config)[0])
+        rows = filter_rows(np.concatenate(candidates), torch.from_numpy(cloud), self.decode_config)
         if len(rows) == 0:
             return empty_plan()
         return finalize_rows(transform_rows(rows, cam_to_world))
