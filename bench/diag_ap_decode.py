@@ -1,14 +1,16 @@
-"""Why the learned policies' AP is low: grasps per view, label hits, and AP vs the collision check.
+"""Why the learned policies' AP is low: grasps per view, label hits, AP vs the collision check and passes.
 
     python bench/diag_ap_decode.py --data data/sim                 # fgc-hpm, test_seen, 1 / 3 / 10 / off
     python bench/diag_ap_decode.py --data data/sim --policy graspnet-hpm --views 16
+    python bench/diag_ap_decode.py --data data/sim --passes 1 4 --collision-points 1
 
-For each ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
+For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
+``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
 policy plans on the split's views exactly as ``fgc-sim-ap`` does (``fgc_sim.bench.ap``),
 and the script prints: rows returned per view (min / median / max), how many of them lie
 within ``MATCH_RADIUS`` of a label point, how many of those have a positive label in their
 (view, angle, depth) cell, and the split's mAP. Diagnostic only: the committed tables use
-the policies' default decode (1 point).
+the policies' default decode (1 point, ``default_passes``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--split", default="test_seen")
     ap.add_argument("--views", type=int, default=None, help="first N views of the split (default all)")
     ap.add_argument("--collision-points", type=int, nargs="+", default=[1, 3, 10, 0])
+    ap.add_argument("--passes", type=int, nargs="+", default=None,
+                    help="forward passes per view (NetworkPolicy.passes; default: the policy's own)")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -49,9 +53,12 @@ def main(argv: list[str] | None = None) -> None:
     default = policy.decode_config
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
     print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
-    print("| collision check | rows / view (min / median / max) | rows | near a label point | positive cell | mAP |")
-    print("|---|---|---:|---:|---:|---:|")
-    for points in args.collision_points:
+    print("| passes | collision check | rows / view (min / median / max) | rows | near a label point | positive cell "
+          "| mAP |")
+    print("|---:|---|---|---:|---:|---:|---:|")
+    settings = [(n, points) for n in (args.passes or [policy.passes]) for points in args.collision_points]
+    for passes, points in settings:
+        policy.passes = passes
         policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
         counts, near, positive, precision = [], 0, 0, []
         for i, (k, v) in enumerate(jobs):
@@ -65,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
             precision.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
         m_ap = 100 * np.stack(precision).mean()
         name = f"{points} point(s)" if points else "off"
-        print(f"| {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
+        print(f"| {passes} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
               f"{positive} | {m_ap:.2f} |")
 
 
