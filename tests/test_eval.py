@@ -224,3 +224,12 @@ def test_merge_puts_earlier_runs_side_by_side(tiny_run, tmp_path, capsys):
     _run(third, "--seed", "4", "--protocol", "single", policy=_policy("random"))
     assert cli.main(["--merge", str(tiny_run), str(third), "--out", str(tmp_path / "bad")]) == 2
     assert "setting" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_worker_threads_share_out_the_cores():
+    from fgc_sim.bench.runner import worker_threads
+
+    assert worker_threads(2, cpus=2) == 1
+    assert worker_threads(2, cpus=16) == 8
+    assert worker_threads(4, cpus=2) == 1
+    assert worker_threads(1, cpus=2) == 2

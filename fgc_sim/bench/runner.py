@@ -9,6 +9,7 @@ abandoned, worker processes are terminated, and the caller gets what finished wi
 from __future__ import annotations
 
 import multiprocessing
+import os
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -77,6 +78,18 @@ def run_jobs(config: EvalConfig, jobs: list[Job], workers: int = 1, video_dir: s
     return result
 
 
+def worker_threads(workers: int, cpus: int | None = None) -> int:
+    """Torch threads per worker process: the cores shared out, at least 1.
+
+    Why: each spawned worker would otherwise start as many torch threads as there are
+    cores, so ``workers`` networks planning at once oversubscribe the CPU and every
+    forward pass slows down many times over (measured: a 4-pass network policy's
+    evaluation ran about 3x longer than its single-pass one instead of a few percent).
+    """
+    cpus = cpus if cpus is not None else (os.cpu_count() or 1)
+    return max(1, cpus // max(1, workers))
+
+
 def _run_here(config: EvalConfig, jobs: list[Job], video_dir: str | None, result: RunResult, tally: _Tally) -> None:
     worker = Worker(config, video_dir)
     try:
@@ -90,8 +103,9 @@ def _run_here(config: EvalConfig, jobs: list[Job], video_dir: str | None, result
 def _run_pool(config: EvalConfig, jobs: list[Job], workers: int, video_dir: str | None, result: RunResult,
               tally: _Tally) -> None:
     context = multiprocessing.get_context("spawn")
+    threads = worker_threads(workers)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=init_process,
-                               initargs=(config, video_dir))
+                               initargs=(config, video_dir, threads))
     futures = {pool.submit(run_in_process, job): job for job in jobs}
     try:
         pending = set(futures)

@@ -363,11 +363,21 @@ def lost_record(job: Job, fields: dict[str, Any]) -> dict[str, Any]:
 _WORKER: Worker | None = None
 
 
-def init_process(config: EvalConfig, video_dir: str | None) -> None:
-    """Pool initializer: Ctrl-C is the parent's business; build the worker state lazily."""
+def _set_torch_threads(n: int) -> None:
+    try:
+        import torch
+    except ImportError:  # policies without torch: nothing to share out
+        return
+    torch.set_num_threads(n)
+
+
+def init_process(config: EvalConfig, video_dir: str | None, torch_threads: int | None = None) -> None:
+    """Pool initializer: Ctrl-C is the parent's business; torch gets its share of the cores."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if torch_threads is not None:
+        _set_torch_threads(torch_threads)
     global _WORKER
     _WORKER = Worker(config, video_dir)
 
