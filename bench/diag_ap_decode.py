@@ -3,6 +3,7 @@
     python bench/diag_ap_decode.py --data data/sim                 # fgc-hpm, test_seen, 1 / 3 / 10 / off
     python bench/diag_ap_decode.py --data data/sim --policy graspnet-hpm --views 16
     python bench/diag_ap_decode.py --data data/sim --passes 1 4 --collision-points 1
+    python bench/diag_ap_decode.py --data data/sim --split train --views 16 --views-per-seed 1 3 5 --collision-points 1
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
@@ -39,6 +40,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--collision-points", type=int, nargs="+", default=[1, 3, 10, 0])
     ap.add_argument("--passes", type=int, nargs="+", default=None,
                     help="forward passes per view (NetworkPolicy.passes; default: the policy's own)")
+    ap.add_argument("--views-per-seed", type=int, nargs="+", default=None,
+                    help="views decoded per seed (NetworkPolicy.views_per_seed; default: the policy's own)")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -53,12 +56,13 @@ def main(argv: list[str] | None = None) -> None:
     default = policy.decode_config
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
     print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
-    print("| passes | collision check | rows / view (min / median / max) | rows | near a label point | positive cell "
+    print("| passes | views / seed | collision check | rows / view (min / median / max) | rows | near a label point | positive cell "
           "| mAP |")
-    print("|---:|---|---|---:|---:|---:|---:|")
-    settings = [(n, points) for n in (args.passes or [policy.passes]) for points in args.collision_points]
-    for passes, points in settings:
-        policy.passes = passes
+    print("|---:|---:|---|---|---:|---:|---:|---:|")
+    settings = [(n, k, points) for n in (args.passes or [policy.passes])
+                for k in (args.views_per_seed or [policy.views_per_seed]) for points in args.collision_points]
+    for passes, per_seed, points in settings:
+        policy.passes, policy.views_per_seed = passes, per_seed
         policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
         counts, near, positive, precision = [], 0, 0, []
         for i, (k, v) in enumerate(jobs):
@@ -72,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
             precision.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
         m_ap = 100 * np.stack(precision).mean()
         name = f"{points} point(s)" if points else "off"
-        print(f"| {passes} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
+        print(f"| {passes} | {per_seed} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
               f"{positive} | {m_ap:.2f} |")
 
 
