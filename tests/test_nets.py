@@ -411,17 +411,22 @@ def test_raw_grasps_follow_the_decoding_rules(depth_cls):
                                    np_vp(end["approach"][0, i].double().numpy(), ai * np.pi / 12), atol=1e-6)
 
 
-def test_decode_returns_valid_sorted_rows():
+def _forced_topdown_output():
+    """An untrained cpu net on a box scene, every seed forced positive, top-down (camera +z), 8 cm wide."""
     torch.manual_seed(0)
     sc = box_scene(n_points=20000, n_boxes=3, seed=2, labels=False)
     sub = np.random.default_rng(0).choice(20000, 1024, replace=False)
     net = FGCGraspNet(preset="cpu", num_points=1024).eval()
     with torch.no_grad():
         end = net(torch.from_numpy(sc.cloud[sub])[None])
-    # An untrained net: force every seed positive, top-down (camera +z) and 8 cm wide.
     end["objectness"][:, 1] += 100.0
     end["approach"][:] = torch.tensor([0.0, 0.0, 1.0])
     end["grasp_width"][:] = 0.08 / 1.2
+    return sc, net, end
+
+
+def test_decode_returns_valid_sorted_rows():
+    sc, net, end = _forced_topdown_output()
     cfg = DecodeConfig(top_k=30)
     rows = decode(end, cfg, depths=net.cfg.depths)[0]
     raw = raw_grasps(end, net.cfg.depths, cfg)[0]
@@ -462,15 +467,7 @@ def test_forward_views_rank_zero_is_forward_and_ranks_follow_view_scores():
 
 
 def test_filter_rows_matches_decode_on_shuffled_candidates():
-    torch.manual_seed(0)
-    sc = box_scene(n_points=20000, n_boxes=3, seed=2, labels=False)
-    sub = np.random.default_rng(0).choice(20000, 1024, replace=False)
-    net = FGCGraspNet(preset="cpu", num_points=1024).eval()
-    with torch.no_grad():
-        end = net(torch.from_numpy(sc.cloud[sub])[None])
-    end["objectness"][:, 1] += 100.0
-    end["approach"][:] = torch.tensor([0.0, 0.0, 1.0])
-    end["grasp_width"][:] = 0.08 / 1.2
+    sc, net, end = _forced_topdown_output()
     cfg = DecodeConfig(top_k=30)
     expected = decode(end, cfg, depths=net.cfg.depths, clouds=[sc.cloud])[0]
     raw = raw_grasps(end, net.cfg.depths, cfg)[0]

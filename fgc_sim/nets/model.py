@@ -132,9 +132,9 @@ class GraspNetwork(nn.Module):
         """Inference at each seed's ``views_per_seed`` best views: one output dict per view rank.
 
         Rank 0 is ``forward(points)``. Why more: a seed's top view is often not one that holds a
-        grasp (the view scores are learned from sparse labels), while its second or third
-        often does; the RD-head scores each candidate and the decode keeps the best. Stage 1
-        runs once; stage 2 once per rank.
+        grasp (the view scores are learned from sparse labels), and a lower-ranked one may;
+        the RD-head scores each candidate and the decode keeps the best. Stage 1 runs once;
+        stage 2 once per rank.
         """
         if views_per_seed < 1:
             raise ValueError(f"views_per_seed must be >= 1, not {views_per_seed}")
