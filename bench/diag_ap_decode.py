@@ -4,13 +4,17 @@
     python bench/diag_ap_decode.py --data data/sim --policy graspnet-hpm --views 16
     python bench/diag_ap_decode.py --data data/sim --passes 1 4 --collision-points 1
     python bench/diag_ap_decode.py --data data/sim --split train --views 16 --views-per-seed 1 3 5 --collision-points 1
+    python bench/diag_ap_decode.py --data data/sim --policy antipodal-heuristic
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
 policy plans on the split's views exactly as ``fgc-sim-ap`` does (``fgc_sim.bench.ap``),
 and the script prints: rows returned per view (min / median / max), how many of them lie
-within ``MATCH_RADIUS`` of a label point, how many of those have a positive label in their
-(view, angle, depth) cell, and the split's mAP. Diagnostic only: the committed tables use
+within ``MATCH_RADIUS`` of a label point, and of those how many sit at a label point with
+any positive grasp, at a positive view of it (some angle and depth), at a positive
+(view, angle) and in a positive (view, angle, depth) cell (``fgc_sim.bench.ap.label_hits``),
+and the split's mAP. ``--policy antipodal-heuristic`` (any non-network policy) gives
+the same columns for one row of its own planning. Diagnostic only: the committed tables use
 the policies' default decode (1 point, ``default_passes``).
 """
 
@@ -24,10 +28,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fgc_sim.bench.ap import (MATCH_RADIUS, THRESHOLDS, TOP_K, dataset_label_params, label_scores,
+from fgc_sim.bench.ap import (THRESHOLDS, TOP_K, dataset_label_params, label_hits, label_scores,
                               precision_at_k, shard_labels, view_observation)
 from fgc_sim.data.generate import read_shard
-from fgc_sim.grasp.grasp_row import TRANSLATION
 from fgc_sim.policies.registry import load
 
 
@@ -53,32 +56,36 @@ def main(argv: list[str] | None = None) -> None:
     jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
     labels = {k: shard_labels(scenes[k], params) for k in {k for k, _ in jobs}}
     policy = load(args.policy)
-    default = policy.decode_config
+    network = hasattr(policy, "passes")
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
     print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
-    print("| passes | views / seed | collision check | rows / view (min / median / max) | rows | near a label point | positive cell "
-          "| mAP |")
-    print("|---:|---:|---|---|---:|---:|---:|---:|")
-    settings = [(n, k, points) for n in (args.passes or [policy.passes])
-                for k in (args.views_per_seed or [policy.views_per_seed]) for points in args.collision_points]
+    print("| passes | views / seed | collision check | rows / view (min / median / max) | rows | near a label point "
+          "| graspable point | positive view | positive angle | positive cell | mAP |")
+    print("|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    if network:
+        default = policy.decode_config
+        settings = [(n, k, points) for n in (args.passes or [policy.passes])
+                    for k in (args.views_per_seed or [policy.views_per_seed]) for points in args.collision_points]
+    else:  # another policy (e.g. antipodal-heuristic): its own planning, one row
+        settings = [(None, None, None)]
     for passes, per_seed, points in settings:
-        policy.passes, policy.views_per_seed = passes, per_seed
-        policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
-        counts, near, positive, precision = [], 0, 0, []
+        if network:
+            policy.passes, policy.views_per_seed = passes, per_seed
+            policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
+        counts, hits, precision = [], np.zeros(5, int), []
         for i, (k, v) in enumerate(jobs):
             policy.reset(None, seed=i)  # the seeds fgc-sim-ap uses
             rows = np.asarray(policy.plan(view_observation(scenes[k], v)))[:TOP_K]
             scores = label_scores(rows, labels[k], "hpm")
-            if len(rows):
-                near += int((labels[k].tree.query(rows[:, TRANSLATION])[0] <= MATCH_RADIUS).sum())
+            hits += label_hits(rows, labels[k], "hpm").sum(axis=0)
             counts.append(len(rows))
-            positive += int((scores > 0).sum())
             precision.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
         m_ap = 100 * np.stack(precision).mean()
-        name = f"{points} point(s)" if points else "off"
-        print(f"| {passes} | {per_seed} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | {sum(counts)} | {near} | "
-              f"{positive} | {m_ap:.2f} |")
-
+        name = "own" if points is None else (f"{points} point(s)" if points else "off")
+        near = max(int(hits[0]), 1)
+        cells = " | ".join(f"{h} ({100 * h / near:.0f} %)" for h in hits[1:])
+        print(f"| {passes or '-'} | {per_seed or '-'} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | "
+              f"{sum(counts)} | {hits[0]} | {cells} | {m_ap:.2f} |")
 
 if __name__ == "__main__":
     main()

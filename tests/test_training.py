@@ -96,6 +96,21 @@ def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path:
 
 
 
+def test_training_samples_follow_the_table_cut(tiny_data: Path):
+    """With min_height set, every sampled input point lies above the table in the world frame."""
+    from fgc_sim.data.generate import read_shard
+    from fgc_sim.training.data import ShardViews
+
+    heights = {}
+    for cut in (None, 0.004):
+        views = ShardViews(tiny_data, "train", "hpm", 3000, seed=0, min_height=cut)
+        sample = views.sample(0)
+        cam = read_shard(views.shards[0])["camera_poses"][sample.view]
+        heights[cut] = sample.points.numpy().astype(np.float64) @ cam[:3, :3].T[:, 2] + cam[2, 3]
+    assert np.all(heights[0.004] > 0.004)
+    assert np.mean(heights[None] <= 0.004) > 0.2  # the uncut cloud is mostly table
+
+
 def test_default_passes_decode_the_paper_seed_count():
     from fgc_sim.nets.config import make_config
     from fgc_sim.policies.network import PAPER_SEEDS, default_passes

@@ -55,13 +55,16 @@ class SceneLabels:
         self.tree = cKDTree(np.concatenate(world))
 
 
-def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
-    """Ground-truth label score of each world-frame row (0 where unmatched or colliding)."""
-    out = np.zeros(len(rows))
+def label_cells(rows: np.ndarray, scene: SceneLabels) -> list[tuple[int, int, int, int, int, int]]:
+    """``(row, object, label point, view, angle, depth)`` of each row matched to a label point.
+
+    Rows farther than ``MATCH_RADIUS`` from every label point are left out.
+    """
     if len(rows) == 0:
-        return out
+        return []
     dist, idx = scene.tree.query(rows[:, TRANSLATION])
     views = generate_views(scene.objects[0].params.n_views)
+    cells = []
     for i in np.flatnonzero(dist <= MATCH_RADIUS):
         k, p = scene.owner[idx[i]], scene.local_index[idx[i]]
         lab, pose = scene.objects[k], scene.poses[k]
@@ -73,10 +76,41 @@ def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarra
         n_ang = len(lab.angles)
         a = int(np.rint(angle / (np.pi / n_ang))) % n_ang
         d = int(np.argmin(np.abs(lab.depths - rows[i, DEPTH])))
-        if scene.collisions[k][p, v, a, d]:
-            continue
-        out[i] = max(0.0, float(lab.scores(metric)[p, v, a, d]))
+        cells.append((int(i), int(k), int(p), v, a, d))
+    return cells
+
+
+def _feasible_scores(scene: SceneLabels, k: int, p: int, metric: str) -> np.ndarray:
+    """(V, A, D) label scores of one label point, 0 where the grasp collides with the scene."""
+    scores = scene.objects[k].scores(metric)[p]
+    return np.where(scene.collisions[k][p], 0.0, np.maximum(scores, 0.0))
+
+
+def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
+    """Ground-truth label score of each world-frame row (0 where unmatched or colliding)."""
+    out = np.zeros(len(rows))
+    for i, k, p, v, a, d in label_cells(rows, scene):
+        out[i] = float(_feasible_scores(scene, k, p, metric)[v, a, d])
     return out
+
+
+#: Columns of ``label_hits``, from the loosest to the AP's own test.
+HIT_LEVELS = ("near a label point", "graspable point", "positive view", "positive angle", "positive cell")
+
+
+def label_hits(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
+    """(n, 5) bool per row, the ``HIT_LEVELS``: where on the way to a positive cell a row drops out.
+
+    A row matched to label point p at (view v, angle a, depth d) is *graspable* if p has any
+    feasible positive grasp, at a *positive view* if (p, v) has one at some angle and depth,
+    at a *positive angle* if (p, v, a) has one at some depth, in a *positive cell* if
+    (p, v, a, d) is positive (what ``label_scores`` > 0 means).
+    """
+    hits = np.zeros((len(rows), len(HIT_LEVELS)), bool)
+    for i, k, p, v, a, d in label_cells(rows, scene):
+        sc = _feasible_scores(scene, k, p, metric)
+        hits[i] = (True, sc.max() > 0, sc[v].max() > 0, sc[v, a].max() > 0, sc[v, a, d] > 0)
+    return hits
 
 
 def precision_at_k(scores: np.ndarray, threshold: float, top_k: int = TOP_K) -> np.ndarray:

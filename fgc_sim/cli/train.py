@@ -34,6 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction of labelled seeds cropped at their best labelled view (0: GraspNet's predicted view)")
     p.add_argument("--view-positive-weight", type=float, default=d.view_positive_weight,
                    help="loss weight of view-score targets > 0 (1: the paper)")
+    p.add_argument("--min-height", type=float, default=None,
+                   help="drop input points at or below this height above the table (m; default: keep the table)")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time (resume later)")
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     p.add_argument("--out", type=Path, required=True)
@@ -48,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
                       batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                       depth_classification=False if args.no_depth else None, max_minutes=args.max_minutes,
                       device=args.device, teacher_views=args.teacher_views,
-                      view_positive_weight=args.view_positive_weight)
+                      view_positive_weight=args.view_positive_weight, min_height=args.min_height)
     try:
         summary = train(cfg, args.out, resume=not args.restart)
     except (FileNotFoundError, ValueError) as exc:

@@ -52,6 +52,11 @@ def workspace_crop(points: np.ndarray, workspace: WorkspaceConfig) -> np.ndarray
             & (z >= CROP_Z[0]) & (z <= CROP_Z[1]))
 
 
+def above_table(points_world: np.ndarray, min_height: float) -> np.ndarray:
+    """Boolean mask of finite world points higher than ``min_height`` above the table top (z = 0)."""
+    return np.isfinite(points_world).all(axis=1) & (points_world[:, 2] > min_height)
+
+
 def build_observation(frame: Frame, pixel_object_id: np.ndarray, workspace: WorkspaceConfig, num_points: int,
                       rng: np.random.Generator, rgb: bool, segmentation: bool) -> dict[str, np.ndarray]:
     """Assemble the observation; ``pixel_object_id`` is (H, W) GraspNet ids (-1 none)."""

@@ -25,6 +25,7 @@ Three model variants (``model`` / ``depth_classification``):
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -32,6 +33,8 @@ MODELS = ("fgc", "baseline")
 PRESETS = ("paper", "cpu")
 #: GraspNet's depth classes (m): the fingertips reach this far past the grasp centre.
 DEFAULT_DEPTHS = (0.01, 0.02, 0.03, 0.04)
+#: The table cut ``fgc-sim-train --min-height`` suggests (m): the antipodal heuristic's, 4 mm.
+HEURISTIC_MIN_HEIGHT = 0.004
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,10 @@ class NetConfig:
     preset: str = "paper"
     #: Points fed to the network per cloud (the dataset samples / duplicates to this).
     num_points: int = 20000
+    #: Input points at or below this height above the table top (m) are dropped before
+    #: the subsample (``fgc_sim.nets.input_cloud``); None keeps the table (GraspNet, both
+    #: presets). Measured with the ``cpu`` preset: no AP gain, lower success (docs/networks.md).
+    min_height: float | None = None
     #: Extra per-point input channels beyond xyz (0: xyz only, as in both papers).
     input_feature_dim: int = 0
     sa: tuple[SAConfig, ...] = (
@@ -108,6 +115,8 @@ class NetConfig:
             raise ValueError("SA point counts must not increase")
         if self.sa[0].npoint > self.num_points:
             raise ValueError(f"SA1 samples {self.sa[0].npoint} points from a {self.num_points}-point cloud")
+        if self.min_height is not None and not math.isfinite(self.min_height):
+            raise ValueError(f"min_height must be a finite height in metres or None, got {self.min_height!r}")
         if self.crop.source not in ("sa1", "input"):
             raise ValueError(f"crop.source must be 'sa1' or 'input', got {self.crop.source!r}")
         if self.depth_classification and len(self.crop.hmax) != 1:

@@ -32,6 +32,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from fgc_sim.envs.observation import above_table
 from fgc_sim.grasp.grasp_row import DEFAULT_HEIGHT, MAX_WIDTH, make_rows
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about, voxel_downsample
@@ -89,7 +90,7 @@ class AntipodalHeuristicPolicy(BasePolicy):
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         mask = np.asarray(observation["points_mask"]).astype(bool)
         pts = np.asarray(observation["points"], dtype=np.float64)[mask]
-        pts = pts[np.isfinite(pts).all(axis=1) & (pts[:, 2] > self.table_z)]
+        pts = pts[above_table(pts, self.table_z)]
         if len(pts) < self.min_cluster:
             return empty_plan()
         pts = voxel_downsample(pts, self.voxel)

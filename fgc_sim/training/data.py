@@ -1,7 +1,7 @@
 """Training samples from dataset shards: one camera view -> input cloud + grasp labels.
 
 A sample is a view of a shard: its camera-frame cloud subsampled to the network's input
-size (seeded per sample and epoch) and a ``CloudLabels`` built from the objects' cached
+size (seeded per sample and epoch; above the table only when the config says so) and a ``CloudLabels`` built from the objects' cached
 label sets posed into the camera frame, with the scene's collision masks applied. The
 label metric (``fcm`` or ``hpm``) is the only thing that differs between an FCM and an HPM
 model trained on the same data.
@@ -17,6 +17,7 @@ import torch
 
 from fgc_sim.data.generate import DatasetConfig, load_labelled_object, read_shard
 from fgc_sim.grasp.labels import ObjectLabels
+from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_indices
 from fgc_sim.nets.targets import CloudLabels, object_labels_to_camera
 
 
@@ -31,7 +32,8 @@ class Sample:
 class ShardViews:
     """All (shard, view) pairs of a split folder, with label sets cached in memory."""
 
-    def __init__(self, root: Path, split: str, metric: str, num_points: int, seed: int = 0):
+    def __init__(self, root: Path, split: str, metric: str, num_points: int, seed: int = 0,
+                 min_height: float | None = None):
         if metric not in ("fcm", "hpm"):
             raise ValueError(f"metric must be 'fcm' or 'hpm', not {metric!r}")
         self.root = Path(root)
@@ -48,6 +50,7 @@ class ShardViews:
             raise FileNotFoundError(f"no shards in {self.root / split}")
         self.metric = metric
         self.num_points = num_points
+        self.min_height = min_height
         self.seed = seed
         first = read_shard(self.shards[0])
         self.views_per_shard = int(first["points"].shape[0])
@@ -74,8 +77,11 @@ class ShardViews:
         shard = self._shard(k)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, epoch, index]))
         cloud = shard["points"][view].astype(np.float32)
-        pick = rng.choice(len(cloud), size=self.num_points, replace=len(cloud) < self.num_points)
         cam_to_world = shard["camera_poses"][view]
+        pick = input_indices(cloud, cam_to_world, self.num_points, self.min_height, rng)
+        if pick is None:
+            raise ValueError(f"{self.shards[k]} view {view}: fewer than {MIN_INPUT_POINTS} input points "
+                             f"above the table (min_height {self.min_height})")
         world_to_cam = np.linalg.inv(cam_to_world)
         objects = []
         for j, spec in enumerate(shard["objects"]):

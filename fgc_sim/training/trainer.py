@@ -48,9 +48,12 @@ class TrainConfig:
     teacher_views: float = 0.5
     #: ``LossConfig.view_positive_weight``: weight of view-score targets > 0.
     view_positive_weight: float = 10.0
+    #: ``NetConfig.min_height``: drop input points this close to the table (None: keep them).
+    min_height: float | None = None
 
     def net_config(self):
-        return make_config(self.model, self.preset, depth_classification=self.depth_classification)
+        extra = {} if self.min_height is None else {"min_height": self.min_height}
+        return make_config(self.model, self.preset, depth_classification=self.depth_classification, **extra)
 
     def loss_config(self) -> LossConfig:
         # The baseline trains angle/width only on seeds whose best label beats 0.1 (Fang et al.);
@@ -101,7 +104,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = True, progress: bool = Tru
         model.load_state_dict(ckpt["state_dict"])
         optimizer.load_state_dict(ckpt["optimizer"])
         state = TrainState(**ckpt["state"])
-    data = ShardViews(Path(cfg.data), "train", cfg.labels, net_cfg.num_points, cfg.seed)
+    data = ShardViews(Path(cfg.data), "train", cfg.labels, net_cfg.num_points, cfg.seed, net_cfg.min_height)
     loss_cfg = cfg.loss_config()
     log_path = out / "loss.csv"
     started = time.perf_counter()

@@ -1,0 +1,36 @@
+"""The network's input cloud: which points of a view it sees, the same in training and inference.
+
+GraspNet feeds a random subsample of the whole workspace cloud, table included, and so do
+both presets by default. At the ``cpu`` preset's 5,000 points that leaves only about a
+fifth of them (and ~60 of its 256 seeds) on the objects of a simulator view. A config may
+set ``NetConfig.min_height`` (``fgc-sim-train --min-height``): points at or below that
+height above the table top (world ``z = 0``, the benchmark's convention) are dropped
+*before* the subsample, the cut the antipodal heuristic makes. Only the input is cut: the
+decoder's collision check still sees the full cloud. Measured (docs/networks.md, "Cutting
+the table from the input"): no AP gain and fewer successes, so it stays off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fgc_sim.envs.observation import above_table
+
+#: Fewer points than this above the table: nothing to grasp (the policies return no rows).
+MIN_INPUT_POINTS = 100
+
+
+def input_indices(cloud_camera: np.ndarray, camera_to_world: np.ndarray, num_points: int,
+                  min_height: float | None, rng: np.random.Generator) -> np.ndarray | None:
+    """Indices of the ``num_points`` input points (with repeats when too few), or None when empty.
+
+    ``min_height`` None keeps every point (GraspNet's input); otherwise only points above
+    the table plane are candidates.
+    """
+    candidates = np.arange(len(cloud_camera))
+    if min_height is not None:
+        world = cloud_camera.astype(np.float64) @ camera_to_world[:3, :3].T + camera_to_world[:3, 3]
+        candidates = np.flatnonzero(above_table(world, min_height))
+    if len(candidates) < MIN_INPUT_POINTS:
+        return None
+    return rng.choice(candidates, size=num_points, replace=len(candidates) < num_points)
