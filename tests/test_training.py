@@ -128,6 +128,29 @@ def test_ap_on_test_splits(tiny_data: Path, trained: Path):
     assert all(0.0 <= r["mAP"] <= 100.0 and r["views"] == 2 for r in res.values())
 
 
+def test_label_lookup_finds_the_labels_own_grasps(tiny_data: Path):
+    """Ground-truth rows built from the labels score their own label and hit every level."""
+    from fgc_sim.bench.ap import HIT_LEVELS, dataset_label_params, label_hits, label_scores, shard_labels
+    from fgc_sim.data.generate import read_shard
+    from fgc_sim.grasp.scene_labels import grasp_rows
+
+    shard = read_shard(sorted((tiny_data / "test_seen").glob("scene_*.npz"))[0])
+    scene = shard_labels(shard, dataset_label_params(tiny_data))
+    rows = grasp_rows(scene.objects[0], scene.poses[0], "hpm", collision=scene.collisions[0])[:40]
+    assert len(rows) > 0
+    np.testing.assert_allclose(label_scores(rows, scene, "hpm"), rows[:, 0], atol=1e-6)
+    assert label_hits(rows, scene, "hpm").all() and label_hits(rows, scene, "hpm").shape == (len(rows), len(HIT_LEVELS))
+    turned = rows.copy()  # the same grasps approached from the opposite side: a different view cell
+    turned[:, 4:13] = (rows[:, 4:13].reshape(-1, 3, 3) * np.array([-1.0, -1.0, 1.0])).reshape(-1, 9)
+    hits = label_hits(turned, scene, "hpm")
+    assert hits[:, :2].all()  # same label points, still graspable
+    assert np.all(hits[:, 1:] <= hits[:, :-1])  # each level implies the looser one before it
+    np.testing.assert_array_equal(hits[:, 4], label_scores(turned, scene, "hpm") > 0)
+    away = rows.copy()
+    away[:, 13:16] += 1.0  # a metre off: no label point near
+    assert not label_hits(away, scene, "hpm").any() and not label_scores(away, scene, "hpm").any()
+
+
 def test_precision_keeps_k_as_denominator():
     p = precision_at_k(np.array([0.9, 0.0]), 0.5, top_k=4)
     np.testing.assert_allclose(p, [1.0, 0.5, 1 / 3, 0.25])
