@@ -5,6 +5,7 @@
     python bench/diag_ap_decode.py --data data/sim --passes 1 4 --collision-points 1
     python bench/diag_ap_decode.py --data data/sim --split train --views 16 --views-per-seed 1 3 5 --collision-points 1
     python bench/diag_ap_decode.py --data data/sim --policy antipodal-heuristic
+    python bench/diag_ap_decode.py --data data/sim --checkpoint runs/fgc-hpm/model.pt
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
@@ -38,6 +39,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, required=True, help="dataset root written by fgc-sim-dataset")
     ap.add_argument("--policy", default="fgc-hpm")
+    ap.add_argument("--checkpoint", type=Path, default=None,
+                    help="a model.pt written by fgc-sim-train instead of --policy (e.g. runs/fgc-hpm/model.pt)")
     ap.add_argument("--split", default="test_seen")
     ap.add_argument("--views", type=int, default=None, help="first N views of the split (default all)")
     ap.add_argument("--collision-points", type=int, nargs="+", default=[1, 3, 10, 0])
@@ -55,7 +58,13 @@ def main(argv: list[str] | None = None) -> None:
     scenes = [read_shard(s) for s in shards]
     jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
     labels = {k: shard_labels(scenes[k], params) for k in {k for k, _ in jobs}}
-    policy = load(args.policy)
+    if args.checkpoint is not None:
+        from fgc_sim.policies.network import NetworkPolicy
+
+        policy = NetworkPolicy(args.checkpoint)
+        args.policy = str(args.checkpoint)
+    else:
+        policy = load(args.policy)
     network = hasattr(policy, "passes")
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
     print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
