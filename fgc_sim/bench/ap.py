@@ -90,7 +90,8 @@ def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarra
     """Ground-truth label score of each world-frame row (0 where unmatched or colliding)."""
     out = np.zeros(len(rows))
     for i, k, p, v, a, d in label_cells(rows, scene):
-        out[i] = float(_feasible_scores(scene, k, p, metric)[v, a, d])
+        if not scene.collisions[k][p, v, a, d]:
+            out[i] = max(0.0, float(scene.objects[k].scores(metric)[p, v, a, d]))
     return out
 
 

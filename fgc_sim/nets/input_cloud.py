@@ -20,17 +20,27 @@ from fgc_sim.envs.observation import above_table
 MIN_INPUT_POINTS = 100
 
 
-def input_indices(cloud_camera: np.ndarray, camera_to_world: np.ndarray, num_points: int,
-                  min_height: float | None, rng: np.random.Generator) -> np.ndarray | None:
-    """Indices of the ``num_points`` input points (with repeats when too few), or None when empty.
+def input_candidates(cloud_camera: np.ndarray, camera_to_world: np.ndarray,
+                     min_height: float | None) -> np.ndarray | None:
+    """Indices of the points the network may see, or None when fewer than ``MIN_INPUT_POINTS``.
 
     ``min_height`` None keeps every point (GraspNet's input); otherwise only points above
-    the table plane are candidates.
+    the table plane are candidates. Computed once per view; ``sample_input`` draws from it.
     """
     candidates = np.arange(len(cloud_camera))
     if min_height is not None:
         world = cloud_camera.astype(np.float64) @ camera_to_world[:3, :3].T + camera_to_world[:3, 3]
         candidates = np.flatnonzero(above_table(world, min_height))
-    if len(candidates) < MIN_INPUT_POINTS:
-        return None
+    return candidates if len(candidates) >= MIN_INPUT_POINTS else None
+
+
+def sample_input(candidates: np.ndarray, num_points: int, rng: np.random.Generator) -> np.ndarray:
+    """``num_points`` indices drawn from ``candidates`` (with repeats when there are too few)."""
     return rng.choice(candidates, size=num_points, replace=len(candidates) < num_points)
+
+
+def input_indices(cloud_camera: np.ndarray, camera_to_world: np.ndarray, num_points: int,
+                  min_height: float | None, rng: np.random.Generator) -> np.ndarray | None:
+    """One draw of ``num_points`` input indices (``input_candidates`` + ``sample_input``), or None."""
+    candidates = input_candidates(cloud_camera, camera_to_world, min_height)
+    return None if candidates is None else sample_input(candidates, num_points, rng)

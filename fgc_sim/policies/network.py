@@ -2,8 +2,9 @@
 
 The networks work in the camera frame, as on the real robot: the observation's world-frame
 cloud is moved into the camera frame with the extrinsics, subsampled to the model's input
-size (seeded; above the table only when the checkpoint's config sets ``min_height``), run through the network, decoded (NMS 3 cm / 30 deg, collision check of the
-gripper against the cloud, top-k), and the rows are moved back to the world frame.
+size (seeded; above the table only when the checkpoint's config sets ``min_height``), run
+through the network, decoded (NMS 3 cm / 30 deg, collision check of the gripper against
+the cloud, top-k), and the rows are moved back to the world frame.
 
 Two inference options widen the candidate pool before that filter: ``passes`` runs the
 network on that many independent random subsamples of the cloud (other seeds each time),
@@ -75,7 +76,7 @@ class NetworkPolicy(BasePolicy):
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         from fgc_sim.nets.decode import filter_rows, raw_grasps
-        from fgc_sim.nets.input_cloud import input_indices
+        from fgc_sim.nets.input_cloud import input_candidates, sample_input
 
         mask = observation["points_mask"].astype(bool)
         world = observation["points"][mask].astype(np.float64)
@@ -85,12 +86,13 @@ class NetworkPolicy(BasePolicy):
         world_to_cam = np.linalg.inv(cam_to_world)
         cloud = (world @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]).astype(np.float32)
         cfg = self.model.cfg
+        allowed = input_candidates(cloud, cam_to_world, cfg.min_height)
+        if allowed is None:
+            return empty_plan()
         candidates = []
         with torch.no_grad():
             for _ in range(self.passes):
-                pick = input_indices(cloud, cam_to_world, cfg.num_points, cfg.min_height, self.rng)
-                if pick is None:
-                    return empty_plan()
+                pick = sample_input(allowed, cfg.num_points, self.rng)
                 points = torch.from_numpy(cloud[pick]).to(self.device)[None]
                 for end in self.model.forward_views(points, self.views_per_seed):
                     candidates.append(raw_grasps(end, cfg.depths, self.decode_config)[0])

@@ -1,8 +1,9 @@
 """Training samples from dataset shards: one camera view -> input cloud + grasp labels.
 
 A sample is a view of a shard: its camera-frame cloud subsampled to the network's input
-size (seeded per sample and epoch; above the table only when the config says so) and a ``CloudLabels`` built from the objects' cached
-label sets posed into the camera frame, with the scene's collision masks applied. The
+size (seeded per sample and epoch; above the table only when the config says so) and a
+``CloudLabels`` built from the objects' cached label sets posed into the camera frame,
+with the scene's collision masks applied. The
 label metric (``fcm`` or ``hpm``) is the only thing that differs between an FCM and an HPM
 model trained on the same data.
 """

@@ -52,8 +52,8 @@ class TrainConfig:
     min_height: float | None = None
 
     def net_config(self):
-        extra = {} if self.min_height is None else {"min_height": self.min_height}
-        return make_config(self.model, self.preset, depth_classification=self.depth_classification, **extra)
+        return make_config(self.model, self.preset, depth_classification=self.depth_classification,
+                           min_height=self.min_height)
 
     def loss_config(self) -> LossConfig:
         # The baseline trains angle/width only on seeds whose best label beats 0.1 (Fang et al.);
