@@ -151,6 +151,42 @@ def test_label_lookup_finds_the_labels_own_grasps(tiny_data: Path):
     assert not label_hits(away, scene, "hpm").any() and not label_scores(away, scene, "hpm").any()
 
 
+def test_mesh_rescoring_agrees_with_the_labels_on_their_own_grasps(tiny_data: Path):
+    """Label-grid grasps re-evaluated on the meshes in the scene get their lookup scores, collisions included."""
+    from fgc_sim.bench.ap import dataset_label_params, label_scores, mesh_scores, shard_labels
+    from fgc_sim.data.generate import read_shard
+    from fgc_sim.grasp.scene_labels import grasp_rows
+
+    shard = read_shard(sorted((tiny_data / "test_seen").glob("scene_*.npz"))[0])
+    scene = shard_labels(shard, dataset_label_params(tiny_data), meshes=True)
+    rng = np.random.default_rng(0)
+    rows = []
+    for lab, pose in zip(scene.objects, scene.poses):
+        own = grasp_rows(lab, pose, "hpm")  # free of self-collision; table and neighbours not yet checked
+        rows.append(own[rng.choice(len(own), min(60, len(own)), replace=False)])
+    rows = np.concatenate(rows)
+    for metric in ("hpm", "fcm"):
+        lookup = label_scores(rows, scene, metric)
+        assert (lookup > 0).any() and (lookup == 0).any()  # both free and scene-colliding grasps are in the test
+        np.testing.assert_allclose(mesh_scores(rows, scene, metric), lookup, atol=2e-3)
+    away = rows.copy()
+    away[:, 13:16] += 1.0
+    assert not mesh_scores(away, scene, "hpm").any()
+    shallow = rows.copy()
+    shallow[:, 3] = 0.0  # no depth: not a grasp, scores 0 instead of raising mid-evaluation
+    assert not mesh_scores(shallow, scene, "hpm").any()
+    with pytest.raises(ValueError, match="without meshes"):
+        mesh_scores(rows, shard_labels(shard, dataset_label_params(tiny_data)), "hpm")
+
+
+def test_ap_with_mesh_scoring(tiny_data: Path, trained: Path):
+    res = evaluate_ap(NetworkPolicy(trained / "model.pt"), tiny_data, splits=("test_seen",), progress=False,
+                      scoring="mesh")
+    assert 0.0 <= res["test_seen"]["mAP"] <= 100.0 and res["test_seen"]["views"] == 2
+    with pytest.raises(ValueError, match="unknown scoring"):
+        evaluate_ap(NetworkPolicy(trained / "model.pt"), tiny_data, scoring="dexnet")
+
+
 def test_precision_keeps_k_as_denominator():
     p = precision_at_k(np.array([0.9, 0.0]), 0.5, top_k=4)
     np.testing.assert_allclose(p, [1.0, 0.5, 1 / 3, 0.25])
@@ -190,4 +226,5 @@ def test_ap_cli_keep_adds_rows_and_refuses_other_settings(tiny_data: Path, tmp_p
     table = (out / "table_ap.md").read_text()
     assert "| random |" in table and "| no-grasp-test |" in table and "Commands" in table
     assert ap_cli.main([*base, "--policies", "random", "--keep", "--metric", "fcm"]) == 2  # other ground truth
+    assert ap_cli.main([*base, "--policies", "random", "--keep", "--scoring", "mesh"]) == 2  # other scoring
     assert json.loads((out / "ap.json").read_text()) == saved  # nothing lost

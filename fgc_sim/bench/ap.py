@@ -12,8 +12,13 @@ k and views, is the AP at that threshold; mAP averages the thresholds 0, 0.1, 0.
 0.7, 0.9 (the paper's), AP0.3 and AP0.7 are reported as in the paper. As in GraspNet, the
 denominator stays k when a policy returns fewer than k grasps.
 
-This follows FGC-GraspNet's ``test.py`` (label lookup at the nearest GT grasp) rather
-than graspnetAPI's dex-net re-evaluation of each grasp; it is written down in
+That lookup (``scoring="lookup"``, the default) follows FGC-GraspNet's ``test.py``. With
+``scoring="mesh"`` each grasp is instead re-evaluated on its object's mesh, as graspnetAPI
+does with dex-net: it is assigned to the object whose surface lies nearest its centre
+(within ``MATCH_RADIUS``), its own contacts, width, FCM and HPM are computed there
+(``fgc_sim.grasp.rescore``), and it scores 0 if its gripper dips below the table or
+encloses another object's surface points. Lookup rewards grasps that sit on the label
+grid; re-evaluation scores the grasp that was actually predicted. Both are written down in
 docs/protocol.md.
 """
 
@@ -26,8 +31,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from fgc_sim.data.generate import DatasetConfig, load_labelled_object, read_shard
-from fgc_sim.grasp.grasp_row import ROTATION, TRANSLATION, DEPTH
+from fgc_sim.data.generate import TABLE_CLEARANCE, TABLE_Z, DatasetConfig, load_labelled_object, read_shard
+from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, TRANSLATION
+from fgc_sim.grasp.rescore import GraspScorer
+from fgc_sim.grasp.scene_labels import grasps_collide_in_scene
+from fgc_sim.grasp.status import GraspStatus
 from fgc_sim.grasp.views import approach_frames, generate_views
 
 THRESHOLDS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9)
@@ -35,6 +43,8 @@ TOP_K = 50
 #: A predicted grasp centre farther than this from every label point matches nothing (m).
 MATCH_RADIUS = 0.01
 SPLITS = ("test_seen", "test_similar", "test_novel")
+#: How a predicted grasp gets its ground-truth score (see the module docstring).
+SCORINGS = ("lookup", "mesh")
 
 
 @dataclass
@@ -44,15 +54,32 @@ class SceneLabels:
     objects: list[Any]  # ObjectLabels
     poses: np.ndarray  # (K, 4, 4) object-to-world
     collisions: list[np.ndarray]  # (Np, V, A, D) bool scene collisions
+    #: The objects' meshes (object frame), needed only by ``mesh_scores``.
+    meshes: list[Any] | None = None
     tree: cKDTree = field(init=False)
     owner: np.ndarray = field(init=False)
     local_index: np.ndarray = field(init=False)
+    surface: list[np.ndarray] = field(init=False)
+    _scorers: dict[int, GraspScorer] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        world = [lab.points.astype(np.float64) @ p[:3, :3].T + p[:3, 3] for lab, p in zip(self.objects, self.poses)]
+        world = [_to_world(lab.points, p) for lab, p in zip(self.objects, self.poses)]
         self.owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(world)])
         self.local_index = np.concatenate([np.arange(len(w)) for w in world])
         self.tree = cKDTree(np.concatenate(world))
+        self.surface = [_to_world(lab.surface_points, p) for lab, p in zip(self.objects, self.poses)]
+
+    def scorer(self, k: int) -> GraspScorer:
+        """The mesh re-evaluator of object ``k`` (built on first use)."""
+        if self.meshes is None:
+            raise ValueError("these scene labels were loaded without meshes: use shard_labels(..., meshes=True)")
+        if k not in self._scorers:
+            self._scorers[k] = GraspScorer(self.meshes[k], self.objects[k])
+        return self._scorers[k]
+
+
+def _to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    return points.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
 
 
 def label_cells(rows: np.ndarray, scene: SceneLabels) -> list[tuple[int, int, int, int, int, int]]:
@@ -92,6 +119,39 @@ def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarra
     for i, k, p, v, a, d in label_cells(rows, scene):
         if not scene.collisions[k][p, v, a, d]:
             out[i] = max(0.0, float(scene.objects[k].scores(metric)[p, v, a, d]))
+    return out
+
+
+def mesh_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
+    """Score of each world-frame row re-evaluated on its object's mesh (0 where none or colliding).
+
+    A row belongs to the object with the surface point nearest its centre, if within
+    ``MATCH_RADIUS``; rows with a non-positive depth or a non-finite pose score 0.
+    """
+    out = np.zeros(len(rows))
+    if len(rows) == 0:
+        return out
+    rows = np.asarray(rows, np.float64)
+    usable = np.isfinite(rows).all(axis=1) & (rows[:, DEPTH] > 0)
+    surface = np.concatenate(scene.surface)
+    owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(scene.surface)])
+    dist, idx = cKDTree(surface).query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
+    matched = usable & (dist <= MATCH_RADIUS)
+    for k in np.unique(owner[idx[matched]]):
+        sel = np.flatnonzero(matched & (owner[idx] == k))
+        pose = scene.poses[k]
+        r_pose, t_pose = pose[:3, :3], pose[:3, 3]
+        rot = rows[sel][:, ROTATION].reshape(-1, 3, 3)
+        centre, depth = rows[sel][:, TRANSLATION], rows[sel, DEPTH]
+        res = scene.scorer(int(k)).score((centre - t_pose) @ r_pose, r_pose.T @ rot, depth)
+        score = np.maximum(res.scores(metric), 0.0).astype(np.float64)
+        ok = (res.status == GraspStatus.VALID) & (score > 0)
+        others = [w for j, w in enumerate(scene.surface) if j != k]
+        coll = grasps_collide_in_scene(rot[ok], centre[ok], res.width[ok].astype(np.float64), depth[ok],
+                                       np.concatenate(others) if others else np.zeros((0, 3)),
+                                       scene.objects[k].params.gripper, TABLE_Z, TABLE_CLEARANCE)
+        score[np.flatnonzero(ok)[coll]] = 0.0
+        out[sel] = score
     return out
 
 
@@ -142,19 +202,29 @@ def dataset_label_params(root: Path) -> Any:
     return DatasetConfig(**raw).label_params()
 
 
-def shard_labels(shard: dict[str, np.ndarray], params: Any) -> SceneLabels:
-    """Ground-truth labels of one shard's objects, with their scene collisions unpacked."""
-    objs = [load_labelled_object(str(spec), params)[1] for spec in shard["objects"]]
+def shard_labels(shard: dict[str, np.ndarray], params: Any, meshes: bool = False) -> SceneLabels:
+    """Ground-truth labels of one shard's objects, with their scene collisions unpacked.
+
+    ``meshes=True`` keeps the objects' meshes for ``mesh_scores``.
+    """
+    loaded = [load_labelled_object(str(spec), params) for spec in shard["objects"]]
+    objs = [lab for _, lab in loaded]
     colls = [np.unpackbits(shard[f"collision_{j}"])[: lab.fcm.size].reshape(lab.fcm.shape).astype(bool)
              for j, lab in enumerate(objs)]
-    return SceneLabels(objs, shard["object_poses"], colls)
+    return SceneLabels(objs, shard["object_poses"], colls, [a.mesh for a, _ in loaded] if meshes else None)
 
 
 def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
-                max_views: int | None = None, progress: bool = True) -> dict[str, Any]:
-    """AP table entries for ``policy`` on the dataset under ``root``."""
+                max_views: int | None = None, progress: bool = True, scoring: str = "lookup") -> dict[str, Any]:
+    """AP table entries for ``policy`` on the dataset under ``root``.
+
+    ``scoring``: ``"lookup"`` (nearest label cell) or ``"mesh"`` (re-evaluation on the mesh).
+    """
     from tqdm import tqdm
 
+    if scoring not in SCORINGS:
+        raise ValueError(f"unknown scoring {scoring!r}; expected one of {SCORINGS}")
+    score_rows = mesh_scores if scoring == "mesh" else label_scores
     params = dataset_label_params(root)
     results: dict[str, Any] = {}
     for split in splits:
@@ -169,11 +239,11 @@ def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metri
         for s, v in tqdm(jobs, desc=f"AP {split}", disable=not progress):
             shard = read_shard(s)
             if s not in cache:
-                cache = {s: shard_labels(shard, params)}
+                cache = {s: shard_labels(shard, params, meshes=scoring == "mesh")}
             if hasattr(policy, "reset"):
                 policy.reset(None, seed=len(per_view))
             rows = np.asarray(policy.plan(view_observation(shard, v)))[:TOP_K]
-            scores = label_scores(rows, cache[s], metric)
+            scores = score_rows(rows, cache[s], metric)
             per_view.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
         prec = np.stack(per_view)  # (views, thresholds, k)
         ap = 100 * prec.mean(axis=(0, 2))

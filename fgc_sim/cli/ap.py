@@ -1,8 +1,11 @@
 """``fgc-sim-ap``: GraspNet-style AP of policies on the simulator's seen / similar / novel test views.
 
     fgc-sim-ap --data data/sim --policies graspnet-hpm fgc-hpm antipodal-heuristic --out eval/ap
+    fgc-sim-ap --data data/sim --policies fgc-hpm antipodal-heuristic --scoring mesh --out eval/ap-mesh
 
-Writes ``ap.json`` and ``table_ap.md`` in the layout of the paper's Table 1 (mAP, AP0.3 and
+``--scoring lookup`` (default) scores each predicted grasp by the nearest label cell, as
+FGC-GraspNet's test code does; ``--scoring mesh`` re-evaluates it on the object mesh, as
+graspnetAPI does. Writes ``ap.json`` and ``table_ap.md`` in the layout of the paper's Table 1 (mAP, AP0.3 and
 AP0.7 per split), with the paper's RealSense numbers alongside for reference.
 """
 
@@ -27,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", type=Path, required=True, help="dataset folder from fgc-sim-dataset")
     p.add_argument("--policies", nargs="+", required=True, help="policy names (or module:Class)")
     p.add_argument("--metric", choices=("hpm", "fcm"), default="hpm", help="label score used as ground truth")
+    p.add_argument("--scoring", choices=("lookup", "mesh"), default="lookup",
+                   help="lookup: nearest label cell; mesh: re-evaluate each grasp on its object's mesh")
     p.add_argument("--max-views", type=int, default=None, help="views per split (default all)")
     p.add_argument("--out", type=Path, default=Path("eval/ap"))
     p.add_argument("--keep", action="store_true",
@@ -35,7 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def render(results: dict, metric: str, commands: dict[str, str]) -> str:
+SCORING_TITLES = {"lookup": "nearest label cell", "mesh": "each grasp re-evaluated on the mesh"}
+
+
+def render(results: dict, metric: str, commands: dict[str, str], scoring: str = "lookup") -> str:
     from fgc_sim.bench.ap import SPLITS
 
     head = "| policy | " + " | ".join(f"{s.removeprefix('test_')} mAP | AP0.3 | AP0.7" for s in SPLITS) + " |"
@@ -45,7 +53,7 @@ def render(results: dict, metric: str, commands: dict[str, str]) -> str:
     else:
         produced = ["Commands (the rows were run at different times):", "",
                     *[f"- {', '.join(n for n, c in commands.items() if c == cmd)}: `{cmd}`" for cmd in distinct]]
-    lines = [f"# AP on the simulator's test views ({metric.upper()} labels as ground truth)", "",
+    lines = [f"# AP on the simulator's test views ({metric.upper()} as ground truth, {SCORING_TITLES[scoring]})", "",
              *produced, "", head, "|---|" + "---|" * (3 * len(SPLITS))]
     for name, res in results.items():
         cells = [f"{res[s]['mAP']:.2f} | {res[s]['AP0.3']:.2f} | {res[s]['AP0.7']:.2f}" for s in SPLITS]
@@ -59,14 +67,15 @@ def render(results: dict, metric: str, commands: dict[str, str]) -> str:
     return "\n".join(lines)
 
 
-def _previous(path: Path, metric: str, max_views: int | None) -> tuple[dict, dict[str, str]]:
-    """Rows of an earlier ``ap.json`` that ``--keep`` may reuse (same metric and view budget)."""
+def _previous(path: Path, metric: str, max_views: int | None, scoring: str) -> tuple[dict, dict[str, str]]:
+    """Rows of an earlier ``ap.json`` that ``--keep`` may reuse (same metric, scoring and view budget)."""
     if not path.is_file():
         return {}, {}
     old = json.loads(path.read_text())
-    if old.get("metric") != metric or old.get("max_views") != max_views:
-        raise ValueError(f"{path} was made with metric {old.get('metric')!r}, max_views {old.get('max_views')!r}; "
-                         f"this run uses {metric!r}, {max_views!r}: use another --out or drop --keep")
+    made = (old.get("metric"), old.get("max_views"), old.get("scoring", "lookup"))
+    if made != (metric, max_views, scoring):
+        raise ValueError(f"{path} was made with metric {made[0]!r}, max_views {made[1]!r}, scoring {made[2]!r}; "
+                         f"this run uses {metric!r}, {max_views!r}, {scoring!r}: use another --out or drop --keep")
     results = old.get("results", {})
     commands = old.get("commands") or {name: old.get("command", "?") for name in results}
     return results, commands
@@ -83,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     results, commands = {}, {}
     if args.keep:
         try:
-            results, commands = _previous(out_json, args.metric, args.max_views)
+            results, commands = _previous(out_json, args.metric, args.max_views, args.scoring)
         except ValueError as exc:
             print(f"fgc-sim-ap: {exc}", file=sys.stderr)
             return 2
@@ -93,12 +102,14 @@ def main(argv: list[str] | None = None) -> int:
         except (KeyError, ImportError, FileNotFoundError) as exc:
             print(f"fgc-sim-ap: cannot load policy {name!r}: {exc}", file=sys.stderr)
             return 2
-        results[name] = evaluate_ap(policy, args.data, metric=args.metric, max_views=args.max_views)
+        results[name] = evaluate_ap(policy, args.data, metric=args.metric, max_views=args.max_views,
+                                    scoring=args.scoring)
         commands[name] = command
     args.out.mkdir(parents=True, exist_ok=True)
-    payload = {"metric": args.metric, "max_views": args.max_views, "commands": commands, "results": results}
+    payload = {"metric": args.metric, "scoring": args.scoring, "max_views": args.max_views, "commands": commands,
+               "results": results}
     atomic_write(out_json, lambda p: p.write_text(json.dumps(payload, indent=1) + "\n"))
-    table = render(results, args.metric, commands)
+    table = render(results, args.metric, commands, args.scoring)
     atomic_write(args.out / "table_ap.md", lambda p: p.write_text(table))
     print(table)
     return 0

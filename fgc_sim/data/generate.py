@@ -30,6 +30,10 @@ from fgc_sim.sim.objects.families import split_objects
 
 SHARD_VERSION = 1
 SPLITS = ("train", "test_seen", "test_similar", "test_novel")
+#: World z of the table top, and how far above it every gripper box must stay for a
+#: labelled grasp not to collide with it (m); AP re-evaluation uses the same pair.
+TABLE_Z = 0.0
+TABLE_CLEARANCE = 0.003
 
 
 @dataclass(frozen=True)
@@ -116,7 +120,8 @@ def generate_scene(config: DatasetConfig, split: str, index: int) -> dict[str, n
     active = scene.active_objects()
     keep = [k for k, o in enumerate(scene.objects) if o in active]
     poses = np.stack([scene.objects[k].pose(scene.data) for k in keep])
-    collisions = scene_collision_labels([loaded[k][1] for k in keep], list(poses), table_z=0.0, table_clearance=0.003)
+    collisions = scene_collision_labels([loaded[k][1] for k in keep], list(poses), table_z=TABLE_Z,
+                                        table_clearance=TABLE_CLEARANCE)
     geom_object = scene.geom_to_object_index()
     remap = np.full(len(scene.objects) + 1, -1, np.int8)
     for new, old in enumerate(keep):

@@ -268,6 +268,78 @@ def labels_for_asset(asset: _AssetLike, params: LabelParams | None = None, **kwa
     return compute_object_labels(asset.mesh, asset.center_of_mass, params, name=asset.name, **kwargs)
 
 
+@dataclass(frozen=True)
+class GraspTerms:
+    """Per grasp (c, V, A, D): status, opening, self-collision, friction and the raw HPM terms.
+
+    Everything a label needs before the per-object normalisations (S_g, S_c and the HPM
+    min-max run over all of an object's valid grasps, see ``GraspScorer``). Terms are nan
+    where the grasp is not valid.
+    """
+
+    status: np.ndarray  # uint8 GraspStatus
+    width: np.ndarray  # float32, 0 where no contacts
+    collision: np.ndarray  # bool, with the object itself
+    mu: np.ndarray  # float32 smallest passing friction, -1 where none or no contacts
+    flatness: np.ndarray  # float32 F1, mean over the two contacts
+    alignment: np.ndarray  # float32 F2
+    gravity_distance: np.ndarray  # float32 (m)
+    end_gap: np.ndarray  # float32 (m)
+
+
+def grasp_terms(
+    mesh: trimesh.Trimesh,
+    tree: cKDTree,
+    surface_normals: np.ndarray,
+    com: np.ndarray,
+    points: np.ndarray,
+    rotations: np.ndarray,
+    depths: np.ndarray,
+    params: LabelParams,
+    workers: int = 1,
+) -> GraspTerms:
+    """Label terms of the grasps ``points`` (c, 3) x ``rotations`` (V, A, 3, 3) x ``depths``.
+
+    ``tree`` indexes the dense surface sample (its ``data`` are the points) whose normals
+    are ``surface_normals``: it serves the gripper-body collision and the flatness term.
+    """
+    g = params.gripper
+    surface_points = tree.data
+    radius = g.bounding_radius(float(np.max(depths)))
+    con = grasp_contacts(mesh, points, rotations, depths, g)
+    ok = con.status == GraspStatus.VALID
+    coll = con.ray_collision.copy()
+    for i, p in enumerate(points):
+        near = tree.query_ball_point(p, radius)
+        rel = surface_points[near] - p
+        coll[i] |= gripper_hits_points(rel, rotations, con.width[i], depths, ok[i] & ~coll[i], g)
+    coll &= ok
+    mu = np.where(ok, min_friction(friction_angles(con.points, con.normals), params.mu_levels), -1.0)
+    status = con.status.copy()
+    status[coll] = GraspStatus.COLLISION
+    status[ok & ~coll & (mu <= 0)] = GraspStatus.NO_FORCE_CLOSURE
+    valid = status == GraspStatus.VALID
+
+    def on_valid(values: np.ndarray) -> np.ndarray:
+        out = np.full(valid.shape, np.nan, dtype=np.float32)
+        out[valid] = values
+        return out
+
+    cp, cn = con.points[valid], con.normals[valid]  # (n, 2, 3)
+    flat = contact_flatness(tree, surface_normals, cp, cn, params.flatness_k, workers)
+    d_full = np.broadcast_to(depths, valid.shape)
+    return GraspTerms(
+        status=status,
+        width=np.where(ok, con.width, 0.0).astype(np.float32),
+        collision=coll,
+        mu=mu.astype(np.float32),
+        flatness=on_valid(flat.mean(axis=-1)),
+        alignment=on_valid(normal_alignment(cp, cn)),
+        gravity_distance=on_valid(gravity_distance(cp, com)),
+        end_gap=on_valid(end_point_gap(con.x[valid], con.y[valid], con.width[valid], d_full[valid])),
+    )
+
+
 def _compute(
     mesh: trimesh.Trimesh,
     com: np.ndarray,
@@ -279,7 +351,6 @@ def _compute(
     points: np.ndarray | None = None,
 ) -> ObjectLabels:
     t0 = time.perf_counter()
-    g = params.gripper
     try:
         if points is None:
             points = sample_surface_even(mesh, params.grasp_spacing, params.seed, params.max_points).points
@@ -290,7 +361,6 @@ def _compute(
     angles = np.arange(params.n_angles) * np.pi / params.n_angles
     depths = np.asarray(params.depths, dtype=np.float64)
     rotations = grasp_rotations(params.n_views, angles)
-    radius = g.bounding_radius(float(depths.max()))
 
     shape = (len(points), params.n_views, params.n_angles, len(depths))
     status = np.empty(shape, dtype=np.uint8)
@@ -301,36 +371,9 @@ def _compute(
 
     for start in range(0, len(points), POINT_CHUNK):
         sl = slice(start, min(start + POINT_CHUNK, len(points)))
-        pts = points[sl]
-        con = grasp_contacts(mesh, pts, rotations, depths, g)
-        ok = con.status == GraspStatus.VALID
-        coll = con.ray_collision.copy()
-        for i, p in enumerate(pts):
-            near = tree.query_ball_point(p, radius)
-            rel = surface.points[near] - p
-            coll[i] |= gripper_hits_points(rel, rotations, con.width[i], depths, ok[i] & ~coll[i], g)
-        coll &= ok
-        mu_c = np.where(ok, min_friction(friction_angles(con.points, con.normals), params.mu_levels), -1.0)
-        st = con.status.copy()
-        st[coll] = GraspStatus.COLLISION
-        st[ok & ~coll & (mu_c <= 0)] = GraspStatus.NO_FORCE_CLOSURE
-        valid = st == GraspStatus.VALID
-
-        cp, cn = con.points[valid], con.normals[valid]  # (n, 2, 3)
-        flat = contact_flatness(tree, surface.normals, cp, cn, params.flatness_k, workers)
-        f1_c = np.full(valid.shape, np.nan, dtype=np.float32)
-        f1_c[valid] = flat.mean(axis=-1)
-        f2_c = np.full(valid.shape, np.nan, dtype=np.float32)
-        f2_c[valid] = normal_alignment(cp, cn)
-        g_c = np.full(valid.shape, np.nan, dtype=np.float32)
-        g_c[valid] = gravity_distance(cp, com)
-        d_full = np.broadcast_to(depths, valid.shape)
-        c_c = np.full(valid.shape, np.nan, dtype=np.float32)
-        c_c[valid] = end_point_gap(con.x[valid], con.y[valid], con.width[valid], d_full[valid])
-
-        status[sl], collision[sl], mu[sl] = st, coll, mu_c
-        width[sl] = np.where(ok, con.width, 0.0)
-        f1[sl], f2[sl], g_dist[sl], c_gap[sl] = f1_c, f2_c, g_c, c_c
+        t = grasp_terms(mesh, tree, surface.normals, com, points[sl], rotations, depths, params, workers)
+        status[sl], collision[sl], mu[sl], width[sl] = t.status, t.collision, t.mu, t.width
+        f1[sl], f2[sl], g_dist[sl], c_gap[sl] = t.flatness, t.alignment, t.gravity_distance, t.end_gap
         if progress is not None:
             progress(sl.stop, len(points))
 

@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 
 from fgc_sim.grasp.collision import box_min_z, gripper_hits_points
 from fgc_sim.grasp.grasp_row import make_rows
+from fgc_sim.grasp.gripper import GripperGeometry
 from fgc_sim.grasp.labels import ObjectLabels
 from fgc_sim.grasp.views import grasp_rotations
 
@@ -80,6 +81,39 @@ def scene_collision_labels(
                 coll[k] |= gripper_hits_points(rel, rot, lab.width[k], depths, mask, g)
         out.append(coll)
     return out
+
+
+def grasps_collide_in_scene(
+    rotations: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    depths: np.ndarray,
+    obstacle_points: np.ndarray,
+    gripper: GripperGeometry,
+    table_z: float | None = 0.0,
+    table_clearance: float = 0.0,
+) -> np.ndarray:
+    """(n,) bool: which world-frame grasps put a gripper box below the table or around an obstacle.
+
+    The test ``scene_collision_labels`` runs on the label grid, for any n grasps:
+    ``rotations`` (n, 3, 3), ``centres`` (n, 3), ``widths`` and ``depths`` (n,);
+    ``obstacle_points`` (M, 3) are the other objects' surface points.
+    """
+    n = len(centres)
+    hit = np.zeros(n, dtype=bool)
+    if n == 0:
+        return hit
+    if table_z is not None:
+        hit |= box_min_z(rotations[:, 2, :], centres[:, 2], widths, depths, gripper) < table_z + table_clearance
+    if len(obstacle_points):
+        tree = cKDTree(obstacle_points)
+        for i, near in enumerate(tree.query_ball_point(centres, gripper.bounding_radius(float(np.max(depths))))):
+            if hit[i] or not near:
+                continue
+            rel = obstacle_points[near] - centres[i]
+            hit[i] = gripper_hits_points(rel, rotations[i][None, None], np.full((1, 1, 1), widths[i]),
+                                         depths[i : i + 1], np.ones((1, 1, 1), bool), gripper)[0, 0, 0]
+    return hit
 
 
 def grasp_rows(
