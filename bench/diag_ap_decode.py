@@ -6,6 +6,7 @@
     python bench/diag_ap_decode.py --data data/sim --split train --views 16 --views-per-seed 1 3 5 --collision-points 1
     python bench/diag_ap_decode.py --data data/sim --policy antipodal-heuristic
     python bench/diag_ap_decode.py --data data/sim --checkpoint runs/fgc-hpm/model.pt
+    python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
@@ -15,7 +16,11 @@ within ``MATCH_RADIUS`` of a label point, and of those how many sit at a label p
 any positive grasp, at a positive view of it (some angle and depth), at a positive
 (view, angle) and in a positive (view, angle, depth) cell (``fgc_sim.bench.ap.label_hits``),
 and the split's mAP. ``--policy antipodal-heuristic`` (any non-network policy) gives
-the same columns for one row of its own planning. Diagnostic only: the committed tables use
+the same columns for one row of its own planning. ``--scoring mesh`` re-evaluates the rows
+on the meshes instead (``fgc-sim-ap --scoring mesh``) and counts where each drops out
+(``fgc_sim.bench.ap.MESH_OUTCOMES``): not a grasp (non-finite, no depth), no contacts, too
+wide, gripper meets its own object, no force closure, gripper meets the table or another
+object, positive. Diagnostic only: the committed tables use
 the policies' default decode (1 point, ``default_passes``).
 """
 
@@ -29,8 +34,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fgc_sim.bench.ap import (THRESHOLDS, TOP_K, dataset_label_params, label_hits, label_scores,
-                              precision_at_k, shard_labels, view_observation)
+from fgc_sim.bench.ap import (HIT_LEVELS, MESH_OUTCOMES, THRESHOLDS, TOP_K, dataset_label_params, label_hits,
+                              label_scores, mesh_outcomes, precision_at_k, shard_labels, view_observation)
 from fgc_sim.data.generate import read_shard
 from fgc_sim.policies.registry import load
 
@@ -48,6 +53,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="forward passes per view (NetworkPolicy.passes; default: the policy's own)")
     ap.add_argument("--views-per-seed", type=int, nargs="+", default=None,
                     help="views decoded per seed (NetworkPolicy.views_per_seed; default: the policy's own)")
+    ap.add_argument("--scoring", choices=("lookup", "mesh"), default="lookup",
+                    help="lookup: label hit levels; mesh: where re-evaluation on the mesh rejects each row")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -57,7 +64,8 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"no shards in {args.data / args.split}")
     scenes = [read_shard(s) for s in shards]
     jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
-    labels = {k: shard_labels(scenes[k], params) for k in {k for k, _ in jobs}}
+    mesh = args.scoring == "mesh"
+    labels = {k: shard_labels(scenes[k], params, meshes=mesh) for k in {k for k, _ in jobs}}
     if args.checkpoint is not None:
         from fgc_sim.policies.network import NetworkPolicy
 
@@ -67,10 +75,11 @@ def main(argv: list[str] | None = None) -> None:
         policy = load(args.policy)
     network = hasattr(policy, "passes")
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
-    print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth\n")
-    print("| passes | views / seed | collision check | rows / view (min / median / max) | rows | near a label point "
-          "| graspable point | positive view | positive angle | positive cell | mAP |")
-    print("|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth, {args.scoring} scoring\n")
+    columns = [f"{c} (% of rows)" for c in MESH_OUTCOMES] if mesh else list(HIT_LEVELS)
+    print("| passes | views / seed | collision check | rows / view (min / median / max) | rows | " + " | ".join(columns)
+          + " | mAP |")
+    print("|---:|---:|---|---|---:|" + "---:|" * len(columns) + "---:|")
     if network:
         default = policy.decode_config
         settings = [(n, k, points) for n in (args.passes or [policy.passes])
@@ -81,20 +90,28 @@ def main(argv: list[str] | None = None) -> None:
         if network:
             policy.passes, policy.views_per_seed = passes, per_seed
             policy.decode_config = dataclasses.replace(default, collision=points > 0, collision_points=max(points, 1))
-        counts, hits, precision = [], np.zeros(5, int), []
+        counts, hits, precision = [], np.zeros(len(columns), int), []
         for i, (k, v) in enumerate(jobs):
             policy.reset(None, seed=i)  # the seeds fgc-sim-ap uses
             rows = np.asarray(policy.plan(view_observation(scenes[k], v)))[:TOP_K]
-            scores = label_scores(rows, labels[k], "hpm")
-            hits += label_hits(rows, labels[k], "hpm").sum(axis=0)
+            if mesh:
+                scores, why = mesh_outcomes(rows, labels[k], "hpm")
+                hits += np.bincount(why, minlength=len(columns))
+            else:
+                scores = label_scores(rows, labels[k], "hpm")
+                hits += label_hits(rows, labels[k], "hpm").sum(axis=0)
             counts.append(len(rows))
             precision.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
         m_ap = 100 * np.stack(precision).mean()
         name = "own" if points is None else (f"{points} point(s)" if points else "off")
-        near = max(int(hits[0]), 1)
-        cells = " | ".join(f"{h} ({100 * h / near:.0f} %)" for h in hits[1:])
+        if mesh:  # shares of all rows
+            total = max(sum(counts), 1)
+            cells = " | ".join(f"{h} ({100 * h / total:.0f} %)" for h in hits)
+        else:  # hit levels as shares of the rows near a label point
+            near = max(int(hits[0]), 1)
+            cells = f"{hits[0]} | " + " | ".join(f"{h} ({100 * h / near:.0f} %)" for h in hits[1:])
         print(f"| {passes or '-'} | {per_seed or '-'} | {name} | {min(counts)} / {np.median(counts):g} / {max(counts)} | "
-              f"{sum(counts)} | {hits[0]} | {cells} | {m_ap:.2f} |")
+              f"{sum(counts)} | {cells} | {m_ap:.2f} |")
 
 if __name__ == "__main__":
     main()

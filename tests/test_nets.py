@@ -529,6 +529,31 @@ def test_collision_mask_uses_finger_and_housing_boxes():
     assert len(vox) == 2
 
 
+def test_recentre_slides_grasps_to_the_middle_of_the_cloud_between_the_fingers():
+    from fgc_sim.grasp.grasp_row import make_rows
+    from fgc_sim.nets.decode import recentre_rows
+
+    # A 4 cm wide block under a top-down grasp whose seed sits 1.5 cm off its middle along y.
+    rot = np_vp(np.array([0.0, 0.0, -1.0]), 0.0)
+    y_axis = rot[:, 1]
+    g = np.mgrid[-0.02:0.0201:0.004, -0.02:0.0201:0.004, -0.03:0.0001:0.004].reshape(3, -1).T
+    block = g[:, 0:1] * rot[:, 2] + g[:, 1:2] * y_axis + g[:, 2:3] * np.array([0, 0, 1.0])
+    seed = 0.015 * y_axis
+    rows = make_rows(rot[None].repeat(2, 0), np.stack([seed, [0.5, 0.5, 0.5]]), np.full(2, 0.03), np.full(2, 0.02),
+                     np.ones(2))
+    cfg = DecodeConfig(voxel_size=0.0)
+    out = recentre_rows(rows, block, cfg)
+    np.testing.assert_allclose(out[0, 13:16], [0.0, 0.0, 0.0], atol=1e-6)  # the block's middle
+    assert out[0, 1] == pytest.approx(0.04 + cfg.recentre_margin, abs=1e-6)
+    np.testing.assert_array_equal(out[1], rows[1])  # nothing between its fingers: unchanged
+    np.testing.assert_array_equal(out[:, 4:13], rows[:, 4:13])  # orientation kept
+    assert out is not rows and rows[0, 13:16] @ y_axis == pytest.approx(0.015)  # input untouched
+    # Off by default; filter_rows applies it before the collision check when asked.
+    assert not DecodeConfig().recentre
+    kept = filter_rows(rows[:1], block, DecodeConfig(voxel_size=0.0, recentre=True, collision=False))
+    np.testing.assert_allclose(kept[0, 13:16], 0.0, atol=1e-6)
+
+
 def test_teacher_views_crop_labelled_seeds_at_their_best_view():
     torch.manual_seed(0)
     sc = box_scene(n_points=1024, n_boxes=2, seed=3)

@@ -192,3 +192,7 @@ def test_load_passes_a_name_keyword_to_the_policy():
     checkpoint = str(policies_dir() / "fgc-hpm" / "model.pt")
     policy = policies.load("fgc_sim.policies.network:NetworkPolicy", checkpoint=checkpoint, name="my-checkpoint")
     assert policy.name == "my-checkpoint"
+    # The shipped checkpoints' factories take it too, and the other keywords with it.
+    relabelled = policies.load("fgc-hpm", name="fgc-hpm +recentre", recentre=True)
+    assert relabelled.name == "fgc-hpm +recentre" and relabelled.decode_config.recentre
+    assert policies.load("fgc-hpm").name == "fgc-hpm" and not policies.load("fgc-hpm").decode_config.recentre

@@ -227,4 +227,6 @@ def test_ap_cli_keep_adds_rows_and_refuses_other_settings(tiny_data: Path, tmp_p
     assert "| random |" in table and "| no-grasp-test |" in table and "Commands" in table
     assert ap_cli.main([*base, "--policies", "random", "--keep", "--metric", "fcm"]) == 2  # other ground truth
     assert ap_cli.main([*base, "--policies", "random", "--keep", "--scoring", "mesh"]) == 2  # other scoring
+    assert ap_cli.main([*base, "--policies", "random", "--keep", "--policy-arg", "no_such_arg=1"]) == 2
+    assert ap_cli.main([*base, "--policies", "random", "--keep", "--policy-arg", "not-a-pair"]) == 2
     assert json.loads((out / "ap.json").read_text()) == saved  # nothing lost

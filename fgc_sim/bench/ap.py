@@ -14,8 +14,9 @@ denominator stays k when a policy returns fewer than k grasps.
 
 That lookup (``scoring="lookup"``, the default) follows FGC-GraspNet's ``test.py``. With
 ``scoring="mesh"`` each grasp is instead re-evaluated on its object's mesh, as graspnetAPI
-does with dex-net: it is assigned to the object whose surface lies nearest its centre
-(within ``MATCH_RADIUS``), its own contacts, width, FCM and HPM are computed there
+does with dex-net: it is assigned to the object whose surface lies nearest its centre (at
+any distance, as graspnetAPI assigns them; a grasp far from everything finds no contacts),
+its own contacts, width, FCM and HPM are computed there
 (``fgc_sim.grasp.rescore``), and it scores 0 if its gripper dips below the table or
 encloses another object's surface points. Lookup rewards grasps that sit on the label
 grid; re-evaluation scores the grasp that was actually predicted. Both are written down in
@@ -107,7 +108,7 @@ def label_cells(rows: np.ndarray, scene: SceneLabels) -> list[tuple[int, int, in
     return cells
 
 
-def _feasible_scores(scene: SceneLabels, k: int, p: int, metric: str) -> np.ndarray:
+def feasible_scores(scene: SceneLabels, k: int, p: int, metric: str) -> np.ndarray:
     """(V, A, D) label scores of one label point, 0 where the grasp collides with the scene."""
     scores = scene.objects[k].scores(metric)[p]
     return np.where(scene.collisions[k][p], 0.0, np.maximum(scores, 0.0))
@@ -122,21 +123,30 @@ def label_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarra
     return out
 
 
-def mesh_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
-    """Score of each world-frame row re-evaluated on its object's mesh (0 where none or colliding).
+#: What ``mesh_outcomes`` finds for a row, in the order a grasp is tested.
+MESH_OUTCOMES = ("not a grasp", "no contacts", "too wide", "collides with its object", "no force closure",
+                 "collides with the scene", "positive")
+_STATUS_OUTCOME = {GraspStatus.EMPTY: 1, GraspStatus.TOO_WIDE: 2, GraspStatus.COLLISION: 3,
+                   GraspStatus.NO_FORCE_CLOSURE: 4}
 
-    A row belongs to the object with the surface point nearest its centre, if within
-    ``MATCH_RADIUS``; rows with a non-positive depth or a non-finite pose score 0.
+
+def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """Score of each world-frame row re-evaluated on its object's mesh, and why (an index into ``MESH_OUTCOMES``).
+
+    A row belongs to the object with the surface point nearest its centre; rows with a
+    non-positive depth or a non-finite pose are "not a grasp". Scores are 0 unless the
+    outcome is "positive".
     """
-    out = np.zeros(len(rows))
+    score = np.zeros(len(rows))
+    outcome = np.zeros(len(rows), np.int64)
     if len(rows) == 0:
-        return out
+        return score, outcome
     rows = np.asarray(rows, np.float64)
     usable = np.isfinite(rows).all(axis=1) & (rows[:, DEPTH] > 0)
     surface = np.concatenate(scene.surface)
     owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(scene.surface)])
-    dist, idx = cKDTree(surface).query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
-    matched = usable & (dist <= MATCH_RADIUS)
+    _, idx = cKDTree(surface).query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
+    matched = usable
     for k in np.unique(owner[idx[matched]]):
         sel = np.flatnonzero(matched & (owner[idx] == k))
         pose = scene.poses[k]
@@ -144,15 +154,21 @@ def mesh_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray
         rot = rows[sel][:, ROTATION].reshape(-1, 3, 3)
         centre, depth = rows[sel][:, TRANSLATION], rows[sel, DEPTH]
         res = scene.scorer(int(k)).score((centre - t_pose) @ r_pose, r_pose.T @ rot, depth)
-        score = np.maximum(res.scores(metric), 0.0).astype(np.float64)
-        ok = (res.status == GraspStatus.VALID) & (score > 0)
+        valid = res.status == GraspStatus.VALID
         others = [w for j, w in enumerate(scene.surface) if j != k]
-        coll = grasps_collide_in_scene(rot[ok], centre[ok], res.width[ok].astype(np.float64), depth[ok],
-                                       np.concatenate(others) if others else np.zeros((0, 3)),
+        coll = grasps_collide_in_scene(rot[valid], centre[valid], res.width[valid].astype(np.float64),
+                                       depth[valid], np.concatenate(others) if others else np.zeros((0, 3)),
                                        scene.objects[k].params.gripper, TABLE_Z, TABLE_CLEARANCE)
-        score[np.flatnonzero(ok)[coll]] = 0.0
-        out[sel] = score
-    return out
+        why = np.array([_STATUS_OUTCOME.get(GraspStatus(st), 6) for st in res.status], np.int64)
+        why[np.flatnonzero(valid)[coll]] = 5
+        outcome[sel] = why
+        score[sel] = np.where(why == 6, np.maximum(res.scores(metric), 0.0), 0.0)
+    return score, outcome
+
+
+def mesh_scores(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
+    """Score of each world-frame row re-evaluated on its object's mesh (0 where none or colliding)."""
+    return mesh_outcomes(rows, scene, metric)[0]
 
 
 #: Columns of ``label_hits``, from the loosest to the AP's own test.
@@ -169,7 +185,7 @@ def label_hits(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
     """
     hits = np.zeros((len(rows), len(HIT_LEVELS)), bool)
     for i, k, p, v, a, d in label_cells(rows, scene):
-        sc = _feasible_scores(scene, k, p, metric)
+        sc = feasible_scores(scene, k, p, metric)
         hits[i] = (True, sc.max() > 0, sc[v].max() > 0, sc[v, a].max() > 0, sc[v, a, d] > 0)
     return hits
 

@@ -2,6 +2,8 @@
 
     fgc-sim-ap --data data/sim --policies graspnet-hpm fgc-hpm antipodal-heuristic --out eval/ap
     fgc-sim-ap --data data/sim --policies fgc-hpm antipodal-heuristic --scoring mesh --out eval/ap-mesh
+    fgc-sim-ap --data data/sim --policies fgc-hpm --policy-arg recentre=true \
+        --policy-arg name='"fgc-hpm +recentre"' --scoring mesh --keep --out eval/ap-mesh
 
 ``--scoring lookup`` (default) scores each predicted grasp by the nearest label cell, as
 FGC-GraspNet's test code does; ``--scoring mesh`` re-evaluates it on the object mesh, as
@@ -29,6 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fgc-sim-ap", description=__doc__.split("\n\n")[0])
     p.add_argument("--data", type=Path, required=True, help="dataset folder from fgc-sim-dataset")
     p.add_argument("--policies", nargs="+", required=True, help="policy names (or module:Class)")
+    p.add_argument("--policy-arg", action="append", default=[], metavar="KEY=VALUE",
+                   help="keyword argument for every listed policy's constructor (VALUE parsed as JSON when it "
+                        "can be); with name=..., that name labels the row")
     p.add_argument("--metric", choices=("hpm", "fcm"), default="hpm", help="label score used as ground truth")
     p.add_argument("--scoring", choices=("lookup", "mesh"), default="lookup",
                    help="lookup: nearest label cell; mesh: re-evaluate each grasp on its object's mesh")
@@ -85,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from fgc_sim.bench.ap import evaluate_ap
     from fgc_sim.cache import atomic_write
+    from fgc_sim.cli.eval import UsageError, parse_policy_args
     from fgc_sim.policies import load
 
     command = "fgc-sim-ap " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
@@ -96,12 +102,18 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             print(f"fgc-sim-ap: {exc}", file=sys.stderr)
             return 2
+    try:
+        kwargs = dict(parse_policy_args(args.policy_arg))
+    except UsageError as exc:
+        print(f"fgc-sim-ap: {exc}", file=sys.stderr)
+        return 2
     for name in args.policies:
         try:
-            policy = load(name)
-        except (KeyError, ImportError, FileNotFoundError) as exc:
-            print(f"fgc-sim-ap: cannot load policy {name!r}: {exc}", file=sys.stderr)
+            policy = load(name, **kwargs)
+        except (KeyError, ImportError, FileNotFoundError, TypeError, ValueError) as exc:
+            print(f"fgc-sim-ap: cannot load policy {name!r} with {kwargs}: {exc}", file=sys.stderr)
             return 2
+        name = str(kwargs.get("name", name))
         results[name] = evaluate_ap(policy, args.data, metric=args.metric, max_views=args.max_views,
                                     scoring=args.scoring)
         commands[name] = command

@@ -100,7 +100,8 @@ def policy_name(policy: str | None, labels: str | None) -> str:
     return candidate
 
 
-def _parse_kwargs(items: list[str]) -> tuple[tuple[str, Any], ...]:
+def parse_policy_args(items: list[str]) -> tuple[tuple[str, Any], ...]:
+    """``--policy-arg KEY=VALUE`` items as sorted (key, value) pairs, VALUE parsed as JSON where it can be."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -116,7 +117,7 @@ def _parse_kwargs(items: list[str]) -> tuple[tuple[str, Any], ...]:
 def policy_specs(args: argparse.Namespace):
     from fgc_sim.bench.config import PolicySpec
 
-    kwargs = _parse_kwargs(args.policy_arg)
+    kwargs = parse_policy_args(args.policy_arg)
     if args.compare:
         if args.labels:
             raise UsageError("--labels and --compare do not go together; list the label sets in --compare")

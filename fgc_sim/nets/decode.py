@@ -12,6 +12,12 @@ Per seed whose objectness argmax is 1 (``fgc_sim.grasp.grasp_row`` layout, objec
   ``parse_row`` rejects it), height 0.02, translation = the seed, rotation =
   ``viewpoint_to_matrix(approach, angle)`` (``fgc_sim.grasp.views`` convention).
 
+Optionally (``DecodeConfig.recentre``, off by default) each grasp is first slid along its
+closing axis to the middle of the cloud points between its fingers (``recentre_rows``).
+Why: the network's grasp centre is its seed, a surface point, and a parallel gripper
+closes symmetrically about its centre; a seed off the middle of what it grasps puts one
+finger onto the object (the labels call that a collision, the simulator pushes the object).
+
 Then a model-free collision check against the voxelised input cloud, grasp NMS (0.03 m
 and 30 degrees, greedy in score order) and the top k (50) by score. The authors' test
 script runs NMS before the collision check (``collision_before_nms=False``); checking
@@ -39,7 +45,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, make_rows
+from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, WIDTH, make_rows
 from fgc_sim.nets.config import DEFAULT_DEPTHS
 from fgc_sim.nets.geometry import viewpoint_to_matrix
 
@@ -80,6 +86,14 @@ class DecodeConfig:
     collision_before_nms: bool = True
     #: Keep the best k after NMS and collision (None: all).
     top_k: int | None = 50
+    #: Slide each grasp along its closing axis to the middle of the cloud between its fingers
+    #: (``recentre_rows``) before the collision check; off in the shipped policies' default.
+    recentre: bool = False
+    #: Approach-axis band (behind the fingertips, m) whose cloud points ``recentre`` centres on:
+    #: the RG2 pad length; the band never starts behind the grasp centre's surface (x < 0).
+    recentre_band: float = 0.03
+    #: Opening added to the span of those points when ``recentre`` resets the width (m).
+    recentre_margin: float = 0.01
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -222,6 +236,46 @@ def decode(end: dict[str, Any], cfg: DecodeConfig | None = None, depths: Sequenc
     return out
 
 
+def recentre_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None,
+                  max_pairs: int = 2_000_000) -> np.ndarray:
+    """Rows slid along their closing axis to the middle of the cloud points between the fingers.
+
+    In each grasp's frame the points of the voxelised ``cloud`` with x in
+    ``[max(0, depth - recentre_band) - voxel, depth]``, |z| within the finger height and
+    |y| within half the maximum opening are what the pads would close on; the centre moves
+    to the middle of their y-span and the width becomes that span plus ``recentre_margin``
+    (capped at ``max_width``). Rows with fewer than two such points are left as they are.
+    """
+    cfg = cfg or DecodeConfig()
+    rows = np.array(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    pts = voxelize(cloud, cfg.voxel_size)
+    n = len(rows)
+    if n == 0 or len(pts) < 2:
+        return rows
+    rot = torch.as_tensor(rows[:, ROTATION].reshape(n, 3, 3), dtype=torch.float32)
+    ctr = torch.as_tensor(rows[:, TRANSLATION], dtype=torch.float32)
+    tip = torch.as_tensor(rows[:, 3], dtype=torch.float32)[:, None]
+    lo = (tip - cfg.recentre_band).clamp_min(0.0) - cfg.voxel_size
+    lo_y = np.zeros(n)
+    hi_y = np.zeros(n)
+    count = np.zeros(n, dtype=np.int64)
+    step = max(1, max_pairs // len(pts))
+    for a in range(0, n, step):
+        sl = slice(a, min(n, a + step))
+        loc = torch.bmm(pts[None] - ctr[sl, None], rot[sl])  # grasp-frame coordinates (k, M, 3)
+        x, y, z = loc[..., 0], loc[..., 1], loc[..., 2].abs()
+        inside = (x >= lo[sl]) & (x <= tip[sl]) & (z <= cfg.gripper.finger_height / 2) & (y.abs() <= cfg.max_width / 2)
+        inf = torch.tensor(float("inf"))
+        lo_y[sl] = torch.where(inside, y, inf).amin(dim=1).double().numpy()
+        hi_y[sl] = torch.where(inside, y, -inf).amax(dim=1).double().numpy()
+        count[sl] = inside.sum(dim=1).numpy()
+    ok = np.flatnonzero(count >= 2)
+    closing = rows[ok][:, ROTATION].reshape(-1, 3, 3)[:, :, 1]  # the rotation's y column
+    rows[ok, TRANSLATION] += ((lo_y[ok] + hi_y[ok]) / 2)[:, None] * closing
+    rows[ok, WIDTH] = np.minimum(hi_y[ok] - lo_y[ok] + cfg.recentre_margin, cfg.max_width)
+    return rows
+
+
 def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None) -> np.ndarray:
     """Candidate rows (any order) -> best first after collision check, NMS and top-k.
 
@@ -231,6 +285,8 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
     cfg = cfg or DecodeConfig()
     rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
     rows = rows[np.argsort(-rows[:, SCORE], kind="stable")]
+    if cfg.recentre and len(rows):
+        rows = recentre_rows(rows, cloud, cfg)
     if cfg.collision and cfg.collision_before_nms and len(rows):
         rows = rows[~collision_mask(rows, cloud, cfg)]
     if cfg.nms and len(rows):
@@ -243,4 +299,4 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
 
 
 __all__ = ["CollisionGripper", "DecodeConfig", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
-           "voxelize"]
+           "recentre_rows", "voxelize"]

@@ -53,7 +53,7 @@ class NetworkPolicy(BasePolicy):
 
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
                  name: str | None = None, threads: int | None = None, passes: int | None = None,
-                 views_per_seed: int = 1):
+                 views_per_seed: int = 1, recentre: bool = False):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
@@ -69,7 +69,8 @@ class NetworkPolicy(BasePolicy):
         self.device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
                                    ("cpu" if device == "auto" else device))
         self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
-        self.decode_config = DecodeConfig(top_k=top_k)
+        # recentre: slide grasps to the middle of the cloud between the fingers (nets.decode).
+        self.decode_config = DecodeConfig(top_k=top_k, recentre=bool(recentre))
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path
@@ -102,11 +103,11 @@ class NetworkPolicy(BasePolicy):
         return finalize_rows(transform_rows(rows, cam_to_world))
 
 
-def shipped_policy(name: str, **kwargs: Any) -> NetworkPolicy:
-    """One of the shipped checkpoints by name (``fgc-hpm``, ...)."""
-    if name not in SHIPPED:
-        raise KeyError(f"no shipped checkpoint named {name!r}; shipped: {', '.join(SHIPPED)}")
-    return NetworkPolicy(policies_dir() / name / "model.pt", name=name, **kwargs)
+def shipped_policy(checkpoint: str, /, **kwargs: Any) -> NetworkPolicy:
+    """One of the shipped checkpoints by name (``fgc-hpm``, ...); ``name=`` in kwargs relabels it."""
+    if checkpoint not in SHIPPED:
+        raise KeyError(f"no shipped checkpoint named {checkpoint!r}; shipped: {', '.join(SHIPPED)}")
+    return NetworkPolicy(policies_dir() / checkpoint / "model.pt", **{"name": checkpoint, **kwargs})
 
 
 def fgc_hpm(**kwargs: Any) -> NetworkPolicy:
