@@ -7,6 +7,7 @@
     python bench/diag_ap_decode.py --data data/sim --policy antipodal-heuristic
     python bench/diag_ap_decode.py --data data/sim --checkpoint runs/fgc-hpm/model.pt
     python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1
+    python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1 --recentre
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
@@ -55,6 +56,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="views decoded per seed (NetworkPolicy.views_per_seed; default: the policy's own)")
     ap.add_argument("--scoring", choices=("lookup", "mesh"), default="lookup",
                     help="lookup: label hit levels; mesh: where re-evaluation on the mesh rejects each row")
+    ap.add_argument("--recentre", action="store_true",
+                    help="decode with DecodeConfig.recentre (grasps slid to the middle of the cloud between the pads)")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -81,7 +84,7 @@ def main(argv: list[str] | None = None) -> None:
           + " | mAP |")
     print("|---:|---:|---|---|---:|" + "---:|" * len(columns) + "---:|")
     if network:
-        default = policy.decode_config
+        default = dataclasses.replace(policy.decode_config, recentre=args.recentre or policy.decode_config.recentre)
         settings = [(n, k, points) for n in (args.passes or [policy.passes])
                     for k in (args.views_per_seed or [policy.views_per_seed]) for points in args.collision_points]
     else:  # another policy (e.g. antipodal-heuristic): its own planning, one row
