@@ -201,6 +201,14 @@ def test_model_card_records_the_training_scheme(trained: Path, tiny_data: Path, 
     assert "fgc-sim-train --epochs 2" in card and "**HPM** labels" in card
     assert "50% of labelled seeds at their best labelled view" in card  # TrainConfig default
     assert "| view-loss weight of targets > 0 | 10 |" in card
+    assert "| seed-to-label match radius | 10 mm |" in card
+
+
+def test_match_radius_must_be_a_positive_distance():
+    assert TrainConfig(match_radius=0.005).match_radius == 0.005
+    for bad in (0.0, -0.01, float("nan")):
+        with pytest.raises(ValueError, match="match_radius"):
+            TrainConfig(match_radius=bad)
 
 
 def test_ap_cli_keep_adds_rows_and_refuses_other_settings(tiny_data: Path, tmp_path: Path):

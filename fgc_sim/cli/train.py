@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="loss weight of view-score targets > 0 (1: the paper)")
     p.add_argument("--min-height", type=float, default=None,
                    help="drop input points at or below this height above the table (m; default: keep the table)")
+    p.add_argument("--match-radius", type=float, default=d.match_radius,
+                   help="a seed takes the targets of the nearest label point within this distance (m)")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time (resume later)")
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     p.add_argument("--out", type=Path, required=True)
@@ -46,12 +48,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     model = "baseline" if args.model in ("graspnet", "baseline") else "fgc"
-    cfg = TrainConfig(model=model, labels=args.labels, preset=args.preset, data=args.data, epochs=args.epochs,
-                      batch_size=args.batch_size, lr=args.lr, seed=args.seed,
-                      depth_classification=False if args.no_depth else None, max_minutes=args.max_minutes,
-                      device=args.device, teacher_views=args.teacher_views,
-                      view_positive_weight=args.view_positive_weight, min_height=args.min_height)
     try:
+        cfg = TrainConfig(model=model, labels=args.labels, preset=args.preset, data=args.data, epochs=args.epochs,
+                          batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+                          depth_classification=False if args.no_depth else None, max_minutes=args.max_minutes,
+                          device=args.device, teacher_views=args.teacher_views,
+                          view_positive_weight=args.view_positive_weight, min_height=args.min_height,
+                          match_radius=args.match_radius)
         summary = train(cfg, args.out, resume=not args.restart)
     except (FileNotFoundError, ValueError) as exc:
         print(f"fgc-sim-train: {exc}", file=sys.stderr)

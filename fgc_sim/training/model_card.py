@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from fgc_sim.cache import atomic_write
+from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS
 
 
 def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], commands: list[str],
@@ -35,6 +36,7 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
         f"| seed | {tc['seed']} |",
         f"| training views (`--teacher-views`) | {_teacher(tc)} |",
         f"| view-loss weight of targets > 0 | {tc.get('view_positive_weight', 1.0):g} |",
+        f"| seed-to-label match radius | {1000 * tc.get('match_radius', DEFAULT_MATCH_RADIUS):g} mm |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
         f"| loss per epoch | {per_epoch} |",

@@ -25,6 +25,7 @@ from fgc_sim.cache import atomic_write
 from fgc_sim.nets.config import make_config
 from fgc_sim.nets.loss import LossConfig, compute_loss
 from fgc_sim.nets.model import GraspNetwork, build_model
+from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS
 from fgc_sim.training.data import ShardViews
 
 LR_STEPS = (8 / 18, 12 / 18, 16 / 18)
@@ -50,6 +51,13 @@ class TrainConfig:
     view_positive_weight: float = 10.0
     #: ``NetConfig.min_height``: drop input points this close to the table (None: keep them).
     min_height: float | None = None
+    #: A seed takes the targets of its object's nearest label point within this distance (m);
+    #: farther seeds carry no grasp targets (``fgc_sim.nets.targets``).
+    match_radius: float = DEFAULT_MATCH_RADIUS
+
+    def __post_init__(self) -> None:
+        if not (self.match_radius > 0 and math.isfinite(self.match_radius)):
+            raise ValueError(f"match_radius must be a positive distance in metres, got {self.match_radius!r}")
 
     def net_config(self):
         return make_config(self.model, self.preset, depth_classification=self.depth_classification,
@@ -94,6 +102,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = True, progress: bool = Tru
     device = _device(cfg.device)
     net_cfg = cfg.net_config()
     model = build_model(net_cfg).to(device)
+    model.match_radius = cfg.match_radius
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     state = TrainState()
     last = out / "last.pt"
