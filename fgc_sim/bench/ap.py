@@ -26,6 +26,7 @@ docs/protocol.md.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,7 @@ from fgc_sim.grasp.rescore import GraspScorer
 from fgc_sim.grasp.scene_labels import grasps_collide_in_scene
 from fgc_sim.grasp.status import GraspStatus
 from fgc_sim.grasp.views import approach_frames, generate_views
+from fgc_sim.sim.camera import transform_points
 
 THRESHOLDS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9)
 TOP_K = 50
@@ -64,11 +66,22 @@ class SceneLabels:
     _scorers: dict[int, GraspScorer] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        world = [_to_world(lab.points, p) for lab, p in zip(self.objects, self.poses)]
+        world = [transform_points(lab.points.astype(np.float64), p) for lab, p in zip(self.objects, self.poses)]
         self.owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(world)])
         self.local_index = np.concatenate([np.arange(len(w)) for w in world])
         self.tree = cKDTree(np.concatenate(world))
-        self.surface = [_to_world(lab.surface_points, p) for lab, p in zip(self.objects, self.poses)]
+        self.surface = [transform_points(lab.surface_points.astype(np.float64), p)
+                        for lab, p in zip(self.objects, self.poses)]
+
+    @cached_property
+    def surface_tree(self) -> cKDTree:
+        """All objects' world-frame surface points (``surface`` concatenated), for ``mesh_outcomes``."""
+        return cKDTree(np.concatenate(self.surface))
+
+    @cached_property
+    def surface_owner(self) -> np.ndarray:
+        """The object index of each point of ``surface_tree``."""
+        return np.concatenate([np.full(len(w), k) for k, w in enumerate(self.surface)])
 
     def scorer(self, k: int) -> GraspScorer:
         """The mesh re-evaluator of object ``k`` (built on first use)."""
@@ -77,10 +90,6 @@ class SceneLabels:
         if k not in self._scorers:
             self._scorers[k] = GraspScorer(self.meshes[k], self.objects[k])
         return self._scorers[k]
-
-
-def _to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    return points.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
 
 
 def label_cells(rows: np.ndarray, scene: SceneLabels) -> list[tuple[int, int, int, int, int, int]]:
@@ -128,6 +137,7 @@ MESH_OUTCOMES = ("not a grasp", "no contacts", "too wide", "collides with its ob
                  "collides with the scene", "positive")
 _STATUS_OUTCOME = {GraspStatus.EMPTY: 1, GraspStatus.TOO_WIDE: 2, GraspStatus.COLLISION: 3,
                    GraspStatus.NO_FORCE_CLOSURE: 4}
+_SCENE_COLLISION, _POSITIVE = MESH_OUTCOMES.index("collides with the scene"), MESH_OUTCOMES.index("positive")
 
 
 def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np.ndarray, np.ndarray]:
@@ -143,12 +153,10 @@ def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np
         return score, outcome
     rows = np.asarray(rows, np.float64)
     usable = np.isfinite(rows).all(axis=1) & (rows[:, DEPTH] > 0)
-    surface = np.concatenate(scene.surface)
-    owner = np.concatenate([np.full(len(w), k) for k, w in enumerate(scene.surface)])
-    _, idx = cKDTree(surface).query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
-    matched = usable
-    for k in np.unique(owner[idx[matched]]):
-        sel = np.flatnonzero(matched & (owner[idx] == k))
+    _, idx = scene.surface_tree.query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
+    owner = scene.surface_owner[idx]
+    for k in np.unique(owner[usable]):
+        sel = np.flatnonzero(usable & (owner == k))
         pose = scene.poses[k]
         r_pose, t_pose = pose[:3, :3], pose[:3, 3]
         rot = rows[sel][:, ROTATION].reshape(-1, 3, 3)
@@ -159,10 +167,10 @@ def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np
         coll = grasps_collide_in_scene(rot[valid], centre[valid], res.width[valid].astype(np.float64),
                                        depth[valid], np.concatenate(others) if others else np.zeros((0, 3)),
                                        scene.objects[k].params.gripper, TABLE_Z, TABLE_CLEARANCE)
-        why = np.array([_STATUS_OUTCOME.get(GraspStatus(st), 6) for st in res.status], np.int64)
-        why[np.flatnonzero(valid)[coll]] = 5
+        why = np.array([_STATUS_OUTCOME.get(GraspStatus(st), _POSITIVE) for st in res.status], np.int64)
+        why[np.flatnonzero(valid)[coll]] = _SCENE_COLLISION
         outcome[sel] = why
-        score[sel] = np.where(why == 6, np.maximum(res.scores(metric), 0.0), 0.0)
+        score[sel] = np.where(why == _POSITIVE, np.maximum(res.scores(metric), 0.0), 0.0)
     return score, outcome
 
 
