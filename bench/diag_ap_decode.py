@@ -19,8 +19,8 @@ any positive grasp, at a positive view of it (some angle and depth), at a positi
 and the split's mAP. ``--policy antipodal-heuristic`` (any non-network policy) gives
 the same columns for one row of its own planning. ``--scoring mesh`` re-evaluates the rows
 on the meshes instead (``fgc-sim-ap --scoring mesh``) and counts where each drops out
-(``fgc_sim.bench.ap.MESH_OUTCOMES``): not a grasp (non-finite, no depth), no contacts, too
-wide, gripper meets its own object, no force closure, gripper meets the table or another
+(``fgc_sim.bench.ap.MESH_OUTCOMES``): not a grasp (non-finite, no depth or width), no contacts,
+too wide, gripper (at the row's own width) meets its own object, no force closure, gripper meets the table or another
 object, positive. Diagnostic only: the committed tables use
 the policies' default decode (1 point, ``default_passes``).
 """

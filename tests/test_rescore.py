@@ -49,6 +49,39 @@ def test_off_grid_grasp_across_parallel_faces(box):
     assert tilted.status[0] == GraspStatus.VALID
 
 
+def test_label_cells_at_their_label_width_keep_their_labels(box):
+    """Fingers at a valid cell's own label width close on the same contacts: same label."""
+    _, lab, scorer = box
+    rng = np.random.default_rng(1)
+    p, v, a, d = np.argwhere(lab.valid)[rng.choice(int(lab.valid.sum()), 150, replace=False)].T
+    res = scorer.score(lab.points[p], lab.rotations[v, a], lab.depths[d], widths=lab.width[p, v, a, d])
+    np.testing.assert_array_equal(res.status, lab.status[p, v, a, d])
+    np.testing.assert_array_equal(res.fcm, lab.fcm[p, v, a, d])
+    np.testing.assert_allclose(res.hpm, lab.hpm[p, v, a, d], atol=2e-3)
+
+
+def _top_down_across_x() -> np.ndarray:
+    approach, closing = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
+    return np.stack([approach, closing, np.cross(approach, closing)], axis=1)[None]
+
+
+def test_own_width_accepts_an_off_centre_grasp_the_labels_reject(box):
+    """1.2 cm off the middle of the 4 cm faces: the labels' symmetric fingers land on the box,
+    an 8 cm opening closes on it (graspnetAPI's evaluation); too narrow or wide an opening fails."""
+    _, lab, scorer = box
+    centre, depth = np.array([[0.012, 0.0, 0.04]]), np.array([0.025])
+    assert scorer.score(centre, _top_down_across_x(), depth).status[0] == GraspStatus.COLLISION
+    wide = scorer.score(centre, _top_down_across_x(), depth, widths=np.array([0.08]))
+    assert wide.status[0] == GraspStatus.VALID and wide.fcm[0] == pytest.approx(1.0)
+    assert wide.width[0] == pytest.approx(0.08)
+    centred = scorer.score(np.array([[0.0, 0.0, 0.04]]), _top_down_across_x(), depth)
+    assert wide.hpm[0] <= centred.hpm[0] + 1e-6  # slack in the opening earns nothing
+    narrow = scorer.score(np.array([[0.0, 0.0, 0.04]]), _top_down_across_x(), depth, widths=np.array([0.03]))
+    assert narrow.status[0] == GraspStatus.COLLISION  # a finger starts inside the 4 cm box
+    too_wide = scorer.score(centre, _top_down_across_x(), depth, widths=np.array([lab.params.gripper.max_width + 0.01]))
+    assert too_wide.status[0] == GraspStatus.TOO_WIDE
+
+
 def test_grasp_off_the_object_is_empty_and_scores_minus_one(box):
     _, _, scorer = box
     rot = np.stack([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]], axis=1)
@@ -65,5 +98,9 @@ def test_bad_input_names_what_is_wrong(box):
         scorer.score(np.full((1, 3), np.nan), rot, np.array([0.02]))
     with pytest.raises(ValueError, match="2 centres"):
         scorer.score(np.zeros((2, 3)), rot, np.array([0.02]))
+    with pytest.raises(ValueError, match="2 widths"):
+        scorer.score(np.zeros((1, 3)), rot, np.array([0.02]), widths=np.array([0.05, 0.05]))
+    with pytest.raises(ValueError, match="widths must be finite and > 0"):
+        scorer.score(np.zeros((1, 3)), rot, np.array([0.02]), widths=np.array([-0.05]))
     with pytest.raises(ValueError, match="metric"):
         scorer.score(np.zeros((1, 3)), rot, np.array([0.02])).scores("mu")

@@ -152,7 +152,10 @@ def test_label_lookup_finds_the_labels_own_grasps(tiny_data: Path):
 
 
 def test_mesh_rescoring_agrees_with_the_labels_on_their_own_grasps(tiny_data: Path):
-    """Label-grid grasps re-evaluated on the meshes in the scene get their lookup scores, collisions included."""
+    """Label-grid grasps re-evaluated on the meshes in the scene get their lookup scores, collisions included.
+
+    The rows carry their label widths, so the fingers re-evaluated at the row's own width
+    stand where the labels put them."""
     from fgc_sim.bench.ap import dataset_label_params, label_scores, mesh_scores, shard_labels
     from fgc_sim.data.generate import read_shard
     from fgc_sim.grasp.scene_labels import grasp_rows
@@ -175,6 +178,9 @@ def test_mesh_rescoring_agrees_with_the_labels_on_their_own_grasps(tiny_data: Pa
     shallow = rows.copy()
     shallow[:, 3] = 0.0  # no depth: not a grasp, scores 0 instead of raising mid-evaluation
     assert not mesh_scores(shallow, scene, "hpm").any()
+    shut = rows.copy()
+    shut[:, 1] = 0.0  # no opening: not a grasp either
+    assert not mesh_scores(shut, scene, "hpm").any()
     with pytest.raises(ValueError, match="without meshes"):
         mesh_scores(rows, shard_labels(shard, dataset_label_params(tiny_data)), "hpm")
 

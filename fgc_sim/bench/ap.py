@@ -16,7 +16,8 @@ That lookup (``scoring="lookup"``, the default) follows FGC-GraspNet's ``test.py
 ``scoring="mesh"`` each grasp is instead re-evaluated on its object's mesh, as graspnetAPI
 does with dex-net: it is assigned to the object whose surface lies nearest its centre (at
 any distance, as graspnetAPI assigns them; a grasp far from everything finds no contacts),
-its own contacts, width, FCM and HPM are computed there
+its fingers stand at its own width and close from there (graspnetAPI's collision boxes and
+dex-net fingers use the predicted width), its contacts, FCM and HPM are computed there
 (``fgc_sim.grasp.rescore``), and it scores 0 if its gripper dips below the table or
 encloses another object's surface points. Lookup rewards grasps that sit on the label
 grid; re-evaluation scores the grasp that was actually predicted. Both are written down in
@@ -34,7 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fgc_sim.data.generate import TABLE_CLEARANCE, TABLE_Z, DatasetConfig, load_labelled_object, read_shard
-from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, TRANSLATION
+from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, TRANSLATION, WIDTH
 from fgc_sim.grasp.rescore import GraspScorer
 from fgc_sim.grasp.scene_labels import grasps_collide_in_scene
 from fgc_sim.grasp.status import GraspStatus
@@ -144,15 +145,18 @@ def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np
     """Score of each world-frame row re-evaluated on its object's mesh, and why (an index into ``MESH_OUTCOMES``).
 
     A row belongs to the object with the surface point nearest its centre; rows with a
-    non-positive depth or a non-finite pose are "not a grasp". Scores are 0 unless the
-    outcome is "positive".
+    non-positive depth or width or a non-finite pose are "not a grasp". Its fingers stand
+    at the row's own width and close from there, as graspnetAPI tests the collision boxes
+    and closes dex-net's fingers at the predicted width (``GraspScorer.score``): an
+    off-centre grasp whose opening clears the object is not penalised for being off
+    centre. Scores are 0 unless the outcome is "positive".
     """
     score = np.zeros(len(rows))
     outcome = np.zeros(len(rows), np.int64)
     if len(rows) == 0:
         return score, outcome
     rows = np.asarray(rows, np.float64)
-    usable = np.isfinite(rows).all(axis=1) & (rows[:, DEPTH] > 0)
+    usable = np.isfinite(rows).all(axis=1) & (rows[:, DEPTH] > 0) & (rows[:, WIDTH] > 0)
     _, idx = scene.surface_tree.query(np.where(usable[:, None], rows[:, TRANSLATION], 0.0))
     owner = scene.surface_owner[idx]
     for k in np.unique(owner[usable]):
@@ -161,7 +165,7 @@ def mesh_outcomes(rows: np.ndarray, scene: SceneLabels, metric: str) -> tuple[np
         r_pose, t_pose = pose[:3, :3], pose[:3, 3]
         rot = rows[sel][:, ROTATION].reshape(-1, 3, 3)
         centre, depth = rows[sel][:, TRANSLATION], rows[sel, DEPTH]
-        res = scene.scorer(int(k)).score((centre - t_pose) @ r_pose, r_pose.T @ rot, depth)
+        res = scene.scorer(int(k)).score((centre - t_pose) @ r_pose, r_pose.T @ rot, depth, rows[sel, WIDTH])
         valid = res.status == GraspStatus.VALID
         others = [w for j, w in enumerate(scene.surface) if j != k]
         coll = grasps_collide_in_scene(rot[valid], centre[valid], res.width[valid].astype(np.float64),

@@ -101,12 +101,28 @@ def grasp_contacts(
     rotations: np.ndarray,
     depths: np.ndarray,
     gripper: GripperGeometry,
+    opening: float | None = None,
 ) -> Contacts:
     """Contacts for every grasp of ``points`` (c, 3) x ``rotations`` (V, A, 3, 3) x ``depths``.
 
     Results have leading shape (c, V, A, D). The contact line of a grasp does not depend on
     its depth except through which pad lines it covers, so the rays are cast once per line.
+
+    Two ways to place the fingers:
+
+    - ``opening`` None (the labels): the fingers start fully open and the width is chosen
+      from the contacts (their distance plus ``width_margin``), the fingers then standing
+      at -+width/2 about the grasp centre; a contact outside that (centre more than half
+      the margin off the contacts' middle) puts a finger onto the object.
+    - ``opening`` given (a predicted grasp's own width, graspnetAPI's evaluation): the
+      fingers stand at -+opening/2 and close from there; whatever lies between them is
+      grasped wherever it sits, a finger starting inside the object collides (status
+      COLLISION here already), and an opening wider than ``max_width`` is too wide.
+      ``width`` is then the opening.
     """
+    if opening is not None and not (np.isfinite(opening) and opening > 0):
+        raise ValueError(f"grasp opening must be finite and > 0, got {opening!r}")
+    reach = gripper.ray_reach if opening is None else opening / 2
     levels, idx = line_levels(gripper, depths)
     all_x = np.concatenate([levels, [gripper.plate_x]])
     approach = rotations[..., 0]  # (V, A, 3)
@@ -116,7 +132,7 @@ def grasp_contacts(
         + all_x[None, None, None, :, None] * approach[None, :, :, None, :]
     )  # (c, V, A, L, 3)
     closing_b = np.broadcast_to(closing[None, :, :, None, :], centres.shape)
-    hits = cast_closing_lines(mesh, centres, closing_b, gripper.ray_reach)
+    hits = cast_closing_lines(mesh, centres, closing_b, reach)
 
     lead = centres.shape[:3]
     n_d = len(depths)
@@ -140,11 +156,18 @@ def grasp_contacts(
         yr_c = np.take_along_axis(yr, kr[..., None], -1)[..., 0]
         blocked = (st == _BLOCKED).any(axis=(-1, -2))
         found = np.isfinite(yl_c) & np.isfinite(yr_c) & (yr_c - yl_c >= gripper.min_thickness)
-        w = yr_c - yl_c + gripper.width_margin
-        too_wide = found & (blocked | (w > gripper.max_width + 1e-12))
+        if opening is None:
+            w = yr_c - yl_c + gripper.width_margin
+            too_wide = found & (blocked | (w > gripper.max_width + 1e-12))
+        else:
+            w = np.full(yl_c.shape, float(opening))
+            too_wide = found & (opening > gripper.max_width + 1e-12)
         ok = found & ~too_wide
         st_j = np.where(found, GraspStatus.VALID, GraspStatus.EMPTY).astype(np.uint8)
         st_j[too_wide] = GraspStatus.TOO_WIDE
+        if opening is not None:  # a finger standing inside the object collides, contacts or not
+            st_j[blocked & ~too_wide] = GraspStatus.COLLISION
+            ok &= ~blocked
         status[..., j] = st_j
         width[..., j] = np.where(ok, w, np.nan)
         lv = levels[li]
@@ -156,9 +179,11 @@ def grasp_contacts(
         fr = np.take_along_axis(hits.face[..., li, 1], kr[..., None], -1)[..., 0]
         faces[..., j, 0] = np.where(ok, fl, -1)
         faces[..., j, 1] = np.where(ok, fr, -1)
-        # Fingers at -+w/2 must start outside every pad line's object slice.
+        # Fingers at -+w/2 must start outside every pad line's object slice. With the width
+        # from the contacts, a contact past a finger means it stands on the object; a given
+        # opening's rays start at the fingers, so that case is a blocked ray (above).
         half = w / 2
-        off_centre = ok & ((yl_c < -half - 1e-9) | (yr_c > half + 1e-9))
+        off_centre = ok & ((yl_c < -half - 1e-9) | (yr_c > half + 1e-9)) if opening is None else np.zeros_like(ok)
         # Palm: its centre line must not meet the surface within its span (or be buried).
         span = half + gripper.finger_width
         crossing = ((plate_state > _NONE) & (np.abs(plate_y) <= span[..., None])).any(axis=-1)

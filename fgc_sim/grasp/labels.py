@@ -278,7 +278,7 @@ class GraspTerms:
     """
 
     status: np.ndarray  # uint8 GraspStatus
-    width: np.ndarray  # float32, 0 where no contacts
+    width: np.ndarray  # float32 finger opening (the contacts' or the given one), 0 where no contacts
     collision: np.ndarray  # bool, with the object itself
     mu: np.ndarray  # float32 smallest passing friction, -1 where none or no contacts
     flatness: np.ndarray  # float32 F1, mean over the two contacts
@@ -297,16 +297,23 @@ def grasp_terms(
     depths: np.ndarray,
     params: LabelParams,
     workers: int = 1,
+    opening: float | None = None,
 ) -> GraspTerms:
     """Label terms of the grasps ``points`` (c, 3) x ``rotations`` (V, A, 3, 3) x ``depths``.
 
     ``tree`` indexes the dense surface sample (its ``data`` are the points) whose normals
     are ``surface_normals``: it serves the gripper-body collision and the flatness term.
+    ``opening`` places the fingers at a given width instead of the contacts' (see
+    ``grasp_contacts``); the end-gap term then still puts the fingertips where the labels
+    would for these contacts (their distance plus the margin, symmetric about the centre),
+    widened just enough to clear the farther contact of an off-centre grasp: slack in the
+    opening earns nothing, an off-centre grasp gets the smaller gap, and a label-grid grasp
+    at its label width keeps its label.
     """
     g = params.gripper
     surface_points = tree.data
     radius = g.bounding_radius(float(np.max(depths)))
-    con = grasp_contacts(mesh, points, rotations, depths, g)
+    con = grasp_contacts(mesh, points, rotations, depths, g, opening)
     ok = con.status == GraspStatus.VALID
     coll = con.ray_collision.copy()
     for i, p in enumerate(points):
@@ -314,6 +321,7 @@ def grasp_terms(
         rel = surface_points[near] - p
         coll[i] |= gripper_hits_points(rel, rotations, con.width[i], depths, ok[i] & ~coll[i], g)
     coll &= ok
+    coll |= con.status == GraspStatus.COLLISION  # a given opening's finger inside the object
     mu = np.where(ok, min_friction(friction_angles(con.points, con.normals), params.mu_levels), -1.0)
     status = con.status.copy()
     status[coll] = GraspStatus.COLLISION
@@ -328,6 +336,10 @@ def grasp_terms(
     cp, cn = con.points[valid], con.normals[valid]  # (n, 2, 3)
     flat = contact_flatness(tree, surface_normals, cp, cn, params.flatness_k, workers)
     d_full = np.broadcast_to(depths, valid.shape)
+    gap_w = con.width[valid]
+    if opening is not None:  # the labels' opening for these contacts, widened to clear the farther one
+        yl, yr = con.y[valid][:, 0], con.y[valid][:, 1]
+        gap_w = np.maximum(yr - yl + g.width_margin, 2 * np.maximum(-yl, yr))
     return GraspTerms(
         status=status,
         width=np.where(ok, con.width, 0.0).astype(np.float32),
@@ -336,7 +348,7 @@ def grasp_terms(
         flatness=on_valid(flat.mean(axis=-1)),
         alignment=on_valid(normal_alignment(cp, cn)),
         gravity_distance=on_valid(gravity_distance(cp, com)),
-        end_gap=on_valid(end_point_gap(con.x[valid], con.y[valid], con.width[valid], d_full[valid])),
+        end_gap=on_valid(end_point_gap(con.x[valid], con.y[valid], gap_w, d_full[valid])),
     )
 
 

@@ -30,7 +30,7 @@ class RescoredGrasps:
     """Per grasp (n,): why it fails or passes, its contact opening and both labels."""
 
     status: np.ndarray  # uint8 GraspStatus (on the object alone: no table, no neighbours)
-    width: np.ndarray  # float32 opening at the contacts, 0 where none
+    width: np.ndarray  # float32 finger opening (the contacts' or the grasp's own), 0 where none
     fcm: np.ndarray  # float32 S_t, -1 where not valid
     hpm: np.ndarray  # float32 in [hpm_floor, 1], -1 where not valid
 
@@ -76,8 +76,15 @@ class GraspScorer:
                       + lg * labels.s_g[valid] + lc * labels.s_c[valid])
         self.hpm_range = _range(raw)
 
-    def score(self, centres: np.ndarray, rotations: np.ndarray, depths: np.ndarray) -> RescoredGrasps:
-        """Labels of grasps given in the object frame: centres (n, 3), rotations (n, 3, 3), depths (n,)."""
+    def score(self, centres: np.ndarray, rotations: np.ndarray, depths: np.ndarray,
+              widths: np.ndarray | None = None) -> RescoredGrasps:
+        """Labels of grasps given in the object frame: centres (n, 3), rotations (n, 3, 3), depths (n,).
+
+        Without ``widths`` the fingers are placed as the labels place them (opening chosen
+        from the contacts, symmetric about the centre); with ``widths`` (n,) each grasp's
+        fingers stand at its own opening and close from there, as graspnetAPI evaluates a
+        predicted grasp (``grasp_contacts``).
+        """
         centres = np.asarray(centres, np.float64).reshape(-1, 3)
         rotations = np.asarray(rotations, np.float64).reshape(-1, 3, 3)
         depths = np.asarray(depths, np.float64).reshape(-1)
@@ -88,13 +95,20 @@ class GraspScorer:
             raise ValueError("grasp centres, rotations and depths must be finite")
         if n and depths.min() <= 0:
             raise ValueError(f"grasp depths must be positive, got min {depths.min():g} m")
+        if widths is not None:
+            widths = np.asarray(widths, np.float64).reshape(-1)
+            if len(widths) != n:
+                raise ValueError(f"got {n} grasps and {len(widths)} widths")
+            if n and not (np.isfinite(widths).all() and widths.min() > 0):
+                raise ValueError("grasp widths must be finite and > 0")
         params = self.labels.params
         status = np.empty(n, np.uint8)
         width = np.zeros(n, np.float32)
         terms = np.full((n, 5), np.nan)  # mu, F1, F2, gravity distance, end gap
         for i in range(n):
             t = grasp_terms(self.mesh, self.tree, self.surface_normals, self.labels.center_of_mass,
-                            centres[i : i + 1], rotations[i][None, None], depths[i : i + 1], params)
+                            centres[i : i + 1], rotations[i][None, None], depths[i : i + 1], params,
+                            opening=None if widths is None else float(widths[i]))
             status[i], width[i] = t.status.flat[0], t.width.flat[0]
             terms[i] = (t.mu.flat[0], t.flatness.flat[0], t.alignment.flat[0],
                         t.gravity_distance.flat[0], t.end_gap.flat[0])
