@@ -5,6 +5,9 @@ x = depth), y = closing axis (fingers at y = +-width/2), z = finger height. The 
 are graspnetAPI's evaluation collision model (height 0.02, finger width 0.01, depth_base
 0.02, bottom plate x in (-0.03, -0.02)) with the OnRobot RG2's stroke (0.11 m) and pad
 length (0.03 m); one dataclass holds them so another gripper's numbers plug in.
+
+``RG2Boxes`` are the simulated RG2's own (larger) boxes, for the checks that run against a
+point cloud before execution rather than against labels.
 """
 
 from __future__ import annotations
@@ -100,3 +103,26 @@ class GripperGeometry:
 
 #: graspnetAPI evaluation model with RG2 stroke: the default everywhere.
 DEFAULT_GRIPPER = GripperGeometry()
+
+
+@dataclass(frozen=True)
+class RG2Boxes:
+    """The simulated OnRobot RG2's collision boxes (numbers of ``assets/ur3_rg2.xml``), metres.
+
+    In the grasp frame (x approach, y closing, z height; fingertips at x = depth): the two
+    finger boxes x in [depth - finger_length, depth], |y| in [w/2, w/2 + finger_thickness],
+    |z| <= finger_height/2, and the housing box behind them. Shared by the decode-time
+    cloud check (``fgc_sim.nets.decode``) and the policies' gripper check
+    (``fgc_sim.policies.gripper_check``), which adds the executor's numbers to it.
+    """
+
+    #: Finger from the housing face to the tip: 2 x 0.0415 (finger collision box).
+    finger_length: float = 0.083
+    #: Pad (3 mm) plus the aluminium plate behind it (12 mm).
+    finger_thickness: float = 0.015
+    #: Finger and pad extent along z.
+    finger_height: float = 0.02
+    #: Housing box 130 x 65 x 36 mm (x, y, z) behind the fingers.
+    housing_length: float = 0.13
+    housing_width: float = 0.065
+    housing_height: float = 0.036

@@ -23,9 +23,9 @@ and 30 degrees, greedy in score order) and the top k (50) by score. The authors'
 script runs NMS before the collision check (``collision_before_nms=False``); checking
 first keeps the feasible neighbours of a colliding winner.
 
-The collision model is an RG2-sized parallel gripper (numbers of ``assets/ur3_rg2.xml``,
-the same as ``fgc_sim.policies.gripper_check.RG2Geometry``), in the grasp frame (x
-approach, y closing, z height; fingertips at x = depth): two finger boxes x in
+The collision model is the simulated RG2's boxes (``fgc_sim.grasp.gripper.RG2Boxes``,
+numbers of ``assets/ur3_rg2.xml``, shared with the policies' gripper check), in the grasp
+frame (x approach, y closing, z height; fingertips at x = depth): two finger boxes x in
 [depth - finger_length, depth], |y| in [w/2, w/2 + finger_thickness], |z| <= h_f/2, and
 the housing behind them; both are extended ``approach_dist`` backwards (the volume swept
 on the final approach, the authors' "shifting" box). A grasp collides when at least
@@ -46,20 +46,9 @@ import torch
 from torch import Tensor
 
 from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, WIDTH, make_rows
+from fgc_sim.grasp.gripper import RG2Boxes
 from fgc_sim.nets.config import DEFAULT_DEPTHS
 from fgc_sim.nets.geometry import viewpoint_to_matrix
-
-
-@dataclass(frozen=True)
-class CollisionGripper:
-    """RG2 collision boxes (metres) for the decode-time point-cloud check."""
-
-    finger_length: float = 0.083
-    finger_thickness: float = 0.015
-    finger_height: float = 0.02
-    housing_length: float = 0.13
-    housing_width: float = 0.065
-    housing_height: float = 0.036
 
 
 @dataclass(frozen=True)
@@ -79,7 +68,7 @@ class DecodeConfig:
     #: ... or, if set, when that count exceeds this fraction of the boxes' volume in voxels
     #: (the authors' rule: 0.01, which is about 2 points for their smaller boxes).
     collision_thresh: float | None = None
-    gripper: CollisionGripper = field(default_factory=CollisionGripper)
+    gripper: RG2Boxes = field(default_factory=RG2Boxes)
     #: Drop colliding grasps before NMS (True), so NMS picks among feasible grasps, or after
     #: it as the authors' test script does (False), where a colliding winner suppresses its
     #: feasible neighbours and the scene is left with fewer grasps.
@@ -298,5 +287,5 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
     return rows
 
 
-__all__ = ["CollisionGripper", "DecodeConfig", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
+__all__ = ["DecodeConfig", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
            "recentre_rows", "voxelize"]

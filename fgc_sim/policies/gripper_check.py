@@ -25,6 +25,7 @@ import numpy as np
 
 from fgc_sim.control.executor import ExecutorConfig
 from fgc_sim.grasp.grasp_row import MAX_WIDTH
+from fgc_sim.grasp.gripper import RG2Boxes
 from fgc_sim.sim import robot
 
 #: Budget of (candidate, point) pairs per batch of the point test.
@@ -32,23 +33,13 @@ _PAIR_BUDGET = 2_000_000
 
 
 @dataclass(frozen=True)
-class RG2Geometry:
-    """Collision boxes of the simulated RG2 (numbers of ``assets/ur3_rg2.xml``), metres."""
+class RG2Geometry(RG2Boxes):
+    """The simulated RG2's collision boxes (``RG2Boxes``) with its pads and the executor's numbers, metres."""
 
-    #: Finger from the housing face to the tip: 2 x 0.0415 (finger collision box).
-    finger_length: float = 0.083
-    #: Pad (3 mm) plus the aluminium plate behind it (12 mm).
-    finger_thickness: float = 0.015
     #: The plate's inner face is this far behind the pad face.
     pad_thickness: float = 0.003
     #: Pad length along the approach, ending at the fingertip.
     pad_length: float = 0.03
-    #: Finger and pad extent along z.
-    finger_height: float = 0.02
-    #: Housing box 130 x 65 x 36 mm (x, y, z) behind the fingers.
-    housing_length: float = 0.13
-    housing_width: float = 0.065
-    housing_height: float = 0.036
     #: The executor opens to ``width + open_margin`` (capped at the stroke) before approaching.
     open_margin: float = ExecutorConfig.open_margin
     #: Pre-grasp distance back along the approach (executor default).
