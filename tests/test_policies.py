@@ -196,3 +196,20 @@ def test_load_passes_a_name_keyword_to_the_policy():
     relabelled = policies.load("fgc-hpm", name="fgc-hpm +recentre", recentre=True)
     assert relabelled.name == "fgc-hpm +recentre" and relabelled.decode_config.recentre
     assert policies.load("fgc-hpm").name == "fgc-hpm" and not policies.load("fgc-hpm").decode_config.recentre
+
+
+@pytest.mark.parametrize("name", ["fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm"])
+def test_shipped_checkpoints_are_what_their_names_say(name):
+    """Each shipped checkpoint loads by name, is the model and label set its name says, and stays small."""
+    import json
+
+    from fgc_sim.policies.network import SHIPPED, policies_dir
+
+    assert name in SHIPPED and name in policies.available()
+    folder = policies_dir() / name
+    assert (folder / "model.pt").stat().st_size < 8_000_000 and (folder / "README.md").is_file()
+    cfg = policies.load(name).model.cfg
+    family, labels = name.split("-")[0], name.split("-")[-1]
+    assert cfg.model == {"fgc": "fgc", "graspnet": "baseline"}[family] and cfg.preset == "cpu"
+    assert cfg.depth_classification == (family == "fgc" and "nodepth" not in name)
+    assert json.loads((folder / "summary.json").read_text())["train_config"]["labels"] == labels

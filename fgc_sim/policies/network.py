@@ -32,7 +32,9 @@ from fgc_sim.grasp.grasp_row import transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 
-SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm")
+#: The shipped checkpoints (``policies/<name>/``): FGC-GraspNet and the GraspNet baseline on
+#: each label set, and the paper's "Ours (no depth)" ablation on HPM labels (for Table 1).
+SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm")
 
 
 def policies_dir() -> Path:
@@ -124,3 +126,7 @@ def graspnet_hpm(**kwargs: Any) -> NetworkPolicy:
 
 def graspnet_fcm(**kwargs: Any) -> NetworkPolicy:
     return shipped_policy("graspnet-fcm", **kwargs)
+
+
+def fgc_nodepth_hpm(**kwargs: Any) -> NetworkPolicy:
+    return shipped_policy("fgc-nodepth-hpm", **kwargs)

@@ -26,6 +26,7 @@ BUILTIN: dict[str, str] = {
     "fgc-fcm": "fgc_sim.policies.network:fgc_fcm",
     "graspnet-hpm": "fgc_sim.policies.network:graspnet_hpm",
     "graspnet-fcm": "fgc_sim.policies.network:graspnet_fcm",
+    "fgc-nodepth-hpm": "fgc_sim.policies.network:fgc_nodepth_hpm",  # "Ours (no depth)" ablation
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
