@@ -554,6 +554,26 @@ def test_recentre_slides_grasps_to_the_middle_of_the_cloud_between_the_fingers()
     np.testing.assert_allclose(kept[0, 13:16], 0.0, atol=1e-6)
 
 
+def test_approach_angle_is_measured_from_the_cloud_normal_and_filters_when_asked():
+    from fgc_sim.grasp.grasp_row import make_rows
+    from fgc_sim.nets.decode import approach_angles
+
+    plane = np.mgrid[-0.05:0.0501:0.005, -0.05:0.0501:0.005].reshape(2, -1).T
+    cloud = np.column_stack([plane, np.zeros(len(plane))])  # the table top, normal +z
+    tilts = np.deg2rad([0.0, 30.0, 60.0])
+    approaches = np.stack([np.zeros(3), np.sin(tilts), -np.cos(tilts)], axis=1)  # down, tilted about x
+    rot = np.stack([np_vp(a, 0.0) for a in approaches])
+    rows = make_rows(rot, np.zeros((3, 3)), np.full(3, 0.04), np.full(3, 0.02), np.array([3.0, 2.0, 1.0]))
+    np.testing.assert_allclose(approach_angles(rows, cloud), [0.0, 30.0, 60.0], atol=1e-4)
+    assert DecodeConfig().max_approach_angle is None  # off by default
+    kept = filter_rows(rows, cloud, DecodeConfig(collision=False, nms=False, max_approach_angle=45.0))
+    np.testing.assert_array_equal(kept, rows[:2])
+    with pytest.raises(ValueError, match="max_approach_angle"):
+        from fgc_sim.policies.network import NetworkPolicy, policies_dir
+
+        NetworkPolicy(policies_dir() / "fgc-hpm" / "model.pt", max_approach_angle=120)
+
+
 def test_teacher_views_crop_labelled_seeds_at_their_best_view():
     torch.manual_seed(0)
     sc = box_scene(n_points=1024, n_boxes=2, seed=3)

@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import Tensor
 
 from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, WIDTH, make_rows
@@ -83,6 +84,11 @@ class DecodeConfig:
     recentre_band: float = 0.03
     #: Opening added to the span of those points when ``recentre`` resets the width (m).
     recentre_margin: float = 0.01
+    #: Drop grasps whose approach is more than this many degrees off the cloud's surface
+    #: normal at their centre (``approach_angles``); None (the shipped default) keeps all.
+    max_approach_angle: float | None = None
+    #: Cloud points (nearest the grasp centre) whose principal axes give that normal.
+    normal_neighbours: int = 16
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -265,6 +271,28 @@ def recentre_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfi
     return rows
 
 
+def approach_angles(rows: np.ndarray, cloud: np.ndarray | Tensor, neighbours: int = 16) -> np.ndarray:
+    """Angle (degrees, in [0, 90]) between each row's approach and the cloud's surface normal at its centre.
+
+    The normal is the least principal axis of the ``neighbours`` cloud points nearest the
+    centre (unsigned: a grasp approaches a surface from outside). Why: a grasp that comes
+    in along the surface rather than against it tends to put a finger or the palm into the
+    object (docs/networks.md, "Re-evaluating the grasps on the mesh").
+    """
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    pts = torch.as_tensor(cloud, dtype=torch.float64).reshape(-1, 3).numpy()
+    if len(rows) == 0 or len(pts) < 3:
+        return np.zeros(len(rows))
+    k = min(neighbours, len(pts))
+    _, nn = cKDTree(pts).query(rows[:, TRANSLATION], k=k)
+    local = pts[nn.reshape(len(rows), k)]
+    local = local - local.mean(axis=1, keepdims=True)
+    normal = np.linalg.eigh(np.einsum("mki,mkj->mij", local, local))[1][:, :, 0]
+    approach = rows[:, ROTATION].reshape(-1, 3, 3)[:, :, 0]
+    cos = np.abs(np.einsum("ij,ij->i", normal, approach))
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
 def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None) -> np.ndarray:
     """Candidate rows (any order) -> best first after collision check, NMS and top-k.
 
@@ -276,6 +304,8 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
     rows = rows[np.argsort(-rows[:, SCORE], kind="stable")]
     if cfg.recentre and len(rows):
         rows = recentre_rows(rows, cloud, cfg)
+    if cfg.max_approach_angle is not None and len(rows):
+        rows = rows[approach_angles(rows, cloud, cfg.normal_neighbours) <= cfg.max_approach_angle]
     if cfg.collision and cfg.collision_before_nms and len(rows):
         rows = rows[~collision_mask(rows, cloud, cfg)]
     if cfg.nms and len(rows):
@@ -287,5 +317,5 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
     return rows
 
 
-__all__ = ["DecodeConfig", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
+__all__ = ["DecodeConfig", "approach_angles", "collision_mask", "decode", "filter_rows", "grasp_nms", "raw_grasps",
            "recentre_rows", "voxelize"]

@@ -55,10 +55,12 @@ class NetworkPolicy(BasePolicy):
 
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
                  name: str | None = None, threads: int | None = None, passes: int | None = None,
-                 views_per_seed: int = 1, recentre: bool = False):
+                 views_per_seed: int = 1, recentre: bool = False, max_approach_angle: float | None = None):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
+        if max_approach_angle is not None and not 0 < max_approach_angle <= 90:
+            raise ValueError(f"max_approach_angle must be in (0, 90] degrees, got {max_approach_angle!r}")
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -71,8 +73,11 @@ class NetworkPolicy(BasePolicy):
         self.device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
                                    ("cpu" if device == "auto" else device))
         self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
-        # recentre: slide grasps to the middle of the cloud between the fingers (nets.decode).
-        self.decode_config = DecodeConfig(top_k=top_k, recentre=bool(recentre))
+        # recentre: slide grasps to the middle of the cloud between the fingers; max_approach_angle:
+        # drop grasps that approach more than that off the cloud's normal (both nets.decode, off here).
+        self.decode_config = DecodeConfig(top_k=top_k, recentre=bool(recentre),
+                                          max_approach_angle=None if max_approach_angle is None
+                                          else float(max_approach_angle))
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path
