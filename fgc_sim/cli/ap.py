@@ -67,6 +67,8 @@ def render(results: dict, metric: str, commands: dict[str, str], scoring: str = 
               "|---|" + "---|" * (3 * len(SPLITS))]
     for name, rows in PAPER_TABLE1.items():
         lines.append(f"| {name} | " + " | ".join(f"{a:.2f} | {b:.2f} | {c:.2f}" for a, b, c in rows) + " |")
+    lines += ["", "The paper's rows here: Fang et al. = `graspnet-hpm` / `graspnet-fcm` (the GraspNet baseline), "
+              "Ours (no depth) = `fgc-nodepth-hpm`, Ours = `fgc-hpm` / `fgc-fcm`."]
     views = {s: next(iter(results.values()))[s]["views"] for s in SPLITS} if results else {}
     lines += ["", f"Views per split: {views}. AP in percent; protocol in docs/protocol.md.", ""]
     return "\n".join(lines)
