@@ -122,7 +122,11 @@ def test_policy_names_from_labels_and_compare():
     assert [s.name for s in cli.policy_specs(parse(["--compare", "fcm", "hpm", "oracle"]))] == ["fgc-fcm", "fgc-hpm",
                                                                                                   "oracle"]
     spec = cli.policy_specs(parse(["--policy", "random", "--policy-arg", "num_grasps=5", "--policy-arg", "x=a"]))[0]
-    assert dict(spec.kwargs) == {"num_grasps": 5, "x": "a"}
+    assert dict(spec.kwargs) == {"num_grasps": 5, "x": "a"} and spec.label == "random"
+    named = cli.policy_specs(parse(["--policy", "random", "--policy-arg", 'name="random, 5 grasps"']))[0]
+    assert named.label == "random, 5 grasps" and named.name == "random"  # the tables' label, as in fgc-sim-ap
+    with pytest.raises(cli.UsageError, match="single policy"):
+        cli.policy_specs(parse(["--compare", "fcm", "hpm", "--policy-arg", "name=x"]))
     with pytest.raises(cli.UsageError):
         cli.policy_specs(parse(["--policy", "fgc-fcm", "--labels", "hpm"]))
 

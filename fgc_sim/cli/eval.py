@@ -129,7 +129,11 @@ def policy_specs(args: argparse.Namespace):
         names = [policy_name(args.policy, args.labels)]
     if len(set(names)) != len(names):
         raise UsageError(f"--compare lists a policy twice: {' '.join(names)}")
-    return tuple(PolicySpec(name, name, kwargs) for name in names)
+    # --policy-arg name=... labels the policy in the tables (as in fgc-sim-ap); it names one policy only.
+    label = dict(kwargs).get("name")
+    if label is not None and len(names) > 1:
+        raise UsageError("--policy-arg name=... labels a single policy; it cannot go with --compare of several")
+    return tuple(PolicySpec(name if label is None else str(label), name, kwargs) for name in names)
 
 
 def _check_policies(specs) -> None:
