@@ -159,15 +159,15 @@ def grasp_contacts(
         if opening is None:
             w = yr_c - yl_c + gripper.width_margin
             too_wide = found & (blocked | (w > gripper.max_width + 1e-12))
+            finger_inside = np.zeros_like(found)
         else:
             w = np.full(yl_c.shape, float(opening))
             too_wide = found & (opening > gripper.max_width + 1e-12)
-        ok = found & ~too_wide
+            finger_inside = blocked & ~too_wide  # collides, contacts or not
+        ok = found & ~too_wide & ~finger_inside
         st_j = np.where(found, GraspStatus.VALID, GraspStatus.EMPTY).astype(np.uint8)
         st_j[too_wide] = GraspStatus.TOO_WIDE
-        if opening is not None:  # a finger standing inside the object collides, contacts or not
-            st_j[blocked & ~too_wide] = GraspStatus.COLLISION
-            ok &= ~blocked
+        st_j[finger_inside] = GraspStatus.COLLISION
         status[..., j] = st_j
         width[..., j] = np.where(ok, w, np.nan)
         lv = levels[li]
@@ -179,11 +179,11 @@ def grasp_contacts(
         fr = np.take_along_axis(hits.face[..., li, 1], kr[..., None], -1)[..., 0]
         faces[..., j, 0] = np.where(ok, fl, -1)
         faces[..., j, 1] = np.where(ok, fr, -1)
-        # Fingers at -+w/2 must start outside every pad line's object slice. With the width
-        # from the contacts, a contact past a finger means it stands on the object; a given
-        # opening's rays start at the fingers, so that case is a blocked ray (above).
+        # Fingers at -+w/2 must start outside every pad line's object slice: a contact past a
+        # finger means it stands on the object. (A given opening's rays start at the fingers,
+        # so its contacts never lie past them; its finger-on-object case is a blocked ray.)
         half = w / 2
-        off_centre = ok & ((yl_c < -half - 1e-9) | (yr_c > half + 1e-9)) if opening is None else np.zeros_like(ok)
+        off_centre = ok & ((yl_c < -half - 1e-9) | (yr_c > half + 1e-9))
         # Palm: its centre line must not meet the surface within its span (or be buried).
         span = half + gripper.finger_width
         crossing = ((plate_state > _NONE) & (np.abs(plate_y) <= span[..., None])).any(axis=-1)

@@ -50,6 +50,7 @@ from fgc_sim.grasp.grasp_row import ROTATION, ROW_SIZE, SCORE, TRANSLATION, WIDT
 from fgc_sim.grasp.gripper import RG2Boxes
 from fgc_sim.nets.config import DEFAULT_DEPTHS
 from fgc_sim.nets.geometry import viewpoint_to_matrix
+from fgc_sim.pointcloud import pca_normals
 
 
 @dataclass(frozen=True)
@@ -283,11 +284,7 @@ def approach_angles(rows: np.ndarray, cloud: np.ndarray | Tensor, neighbours: in
     pts = torch.as_tensor(cloud, dtype=torch.float64).reshape(-1, 3).numpy()
     if len(rows) == 0 or len(pts) < 3:
         return np.zeros(len(rows))
-    k = min(neighbours, len(pts))
-    _, nn = cKDTree(pts).query(rows[:, TRANSLATION], k=k)
-    local = pts[nn.reshape(len(rows), k)]
-    local = local - local.mean(axis=1, keepdims=True)
-    normal = np.linalg.eigh(np.einsum("mki,mkj->mij", local, local))[1][:, :, 0]
+    normal = pca_normals(pts, cKDTree(pts), rows[:, TRANSLATION], neighbours)
     approach = rows[:, ROTATION].reshape(-1, 3, 3)[:, :, 0]
     cos = np.abs(np.einsum("ij,ij->i", normal, approach))
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))

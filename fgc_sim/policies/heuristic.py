@@ -34,6 +34,7 @@ from scipy.spatial import cKDTree
 
 from fgc_sim.envs.observation import above_table
 from fgc_sim.grasp.grasp_row import DEFAULT_HEIGHT, MAX_WIDTH, make_rows
+from fgc_sim.pointcloud import pca_normals
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about, voxel_downsample
 
@@ -44,13 +45,7 @@ WORKSPACE_Y = (-0.12 - 0.05, 0.12 + 0.05)
 
 def estimate_normals(points: np.ndarray, tree: cKDTree, k: int, viewpoint: np.ndarray) -> np.ndarray:
     """Unit normals (M, 3): smallest principal axis of the k nearest neighbours, towards ``viewpoint``."""
-    k = min(k, len(points))
-    _, nb = tree.query(points, k=k)
-    nb = nb.reshape(len(points), k)
-    local = points[nb] - points[nb].mean(axis=1, keepdims=True)
-    cov = np.einsum("mki,mkj->mij", local, local)
-    _, vecs = np.linalg.eigh(cov)
-    normals = vecs[:, :, 0]
+    normals = pca_normals(points, tree, points, k)
     flip = np.einsum("ij,ij->i", normals, viewpoint - points) < 0
     normals[flip] *= -1
     return normals
