@@ -1,4 +1,5 @@
-"""Surface normals of a point cloud by local PCA, shared by the heuristic policy and the decode.
+"""Surface normals of a point cloud by local PCA, shared by the heuristic policy, the decode
+and the networks' optional normal input channels.
 
 Kept free of heavy imports (no MuJoCo, no torch): the cloud-only policies and the network
 decode both call it.
@@ -20,3 +21,15 @@ def pca_normals(points: np.ndarray, tree: cKDTree, queries: np.ndarray, k: int) 
     nb = np.asarray(nb).reshape(len(queries), k)
     local = points[nb] - points[nb].mean(axis=1, keepdims=True)
     return np.linalg.eigh(np.einsum("mki,mkj->mij", local, local))[1][:, :, 0]
+
+
+def oriented_normals(points: np.ndarray, tree: cKDTree, k: int, viewpoint: np.ndarray) -> np.ndarray:
+    """Unit normals (M, 3) at every point of ``points``, turned towards ``viewpoint`` (the camera).
+
+    A single view sees only the camera side of a surface, so the side facing the camera is
+    the outward one.
+    """
+    normals = pca_normals(points, tree, points, k)
+    flip = np.einsum("ij,ij->i", normals, viewpoint - points) < 0
+    normals[flip] *= -1
+    return normals

@@ -215,6 +215,27 @@ def test_paper_preset_full_size_forward():
     assert rows.shape[1] == 17
 
 
+def test_seed_sa1_skip_feeds_each_seed_its_own_sa1_feature():
+    torch.manual_seed(0)
+    cfg = make_config("fgc", "cpu", num_points=1024, seed_sa1_skip=True)
+    assert NetConfig.from_dict(cfg.to_dict()).seed_sa1_skip
+    old = make_config("fgc", "cpu").to_dict()
+    del old["seed_sa1_skip"]  # checkpoints written before the field existed
+    assert not NetConfig.from_dict(old).seed_sa1_skip
+    backbone = PointNet2Backbone(cfg).eval()
+    with torch.no_grad():
+        out = backbone(_scene_points(1024))
+        # SA2 centres are SA1 points: find each seed among the SA1 points by input index
+        local = (out["sa2_inds"][:, :, None] == out["sa1_inds"][:, None, :]).float().argmax(dim=2)
+        own = torch.stack([out["sa1_features"][b][:, local[b]] for b in range(local.shape[0])])
+        f3 = backbone.fp1(out["sa3_xyz"], out["sa4_xyz"], out["sa3_features"], out["sa4_features"])
+        expected = backbone.fp2(out["sa2_xyz"], out["sa3_xyz"], torch.cat([out["sa2_features"], own], 1), f3)
+    assert backbone.fp2.mlp[0].weight.shape[1] == 128 + 128 + 64  # FP1 out + SA2 + SA1 features
+    assert torch.allclose(out["seed_features"], expected, atol=1e-5)
+    plain = PointNet2Backbone(make_config("fgc", "cpu", num_points=1024))
+    assert plain.fp2.mlp[0].weight.shape[1] == 128 + 128
+
+
 @pytest.mark.parametrize("model,depth_cls", VARIANTS)
 def test_training_step_all_variants(model, depth_cls):
     torch.manual_seed(0)

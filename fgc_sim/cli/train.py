@@ -38,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="drop input points at or below this height above the table (m; default: keep the table)")
     p.add_argument("--match-radius", type=float, default=d.match_radius,
                    help="a seed takes the targets of the nearest label point within this distance (m)")
+    p.add_argument("--seed-sa1-skip", action="store_true",
+                   help="give each seed its own SA1 feature (a skip into FP2) besides the 10 cm SA2 context")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time (resume later)")
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     p.add_argument("--out", type=Path, required=True)
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
                           depth_classification=False if args.no_depth else None, max_minutes=args.max_minutes,
                           device=args.device, teacher_views=args.teacher_views,
                           view_positive_weight=args.view_positive_weight, min_height=args.min_height,
-                          match_radius=args.match_radius)
+                          match_radius=args.match_radius, seed_sa1_skip=args.seed_sa1_skip)
         summary = train(cfg, args.out, resume=not args.restart)
     except (FileNotFoundError, ValueError) as exc:
         print(f"fgc-sim-train: {exc}", file=sys.stderr)

@@ -136,7 +136,9 @@ class PointNet2Backbone(nn.Module):
             SetAbstraction(s, widths[i], cfg.normalize_xyz) for i, s in enumerate(cfg.sa)
         )
         self.fp1 = FeaturePropagation(widths[4] + widths[3], cfg.fp_mlps[0])
-        self.fp2 = FeaturePropagation(cfg.fp_mlps[0][-1] + widths[2], cfg.fp_mlps[1])
+        self.seed_sa1_skip = cfg.seed_sa1_skip
+        skip = widths[1] if cfg.seed_sa1_skip else 0
+        self.fp2 = FeaturePropagation(cfg.fp_mlps[0][-1] + widths[2] + skip, cfg.fp_mlps[1])
 
     def forward(self, points: Tensor) -> dict[str, Tensor]:
         if points.dim() != 3 or points.shape[-1] != 3 + self.input_feature_dim:
@@ -145,12 +147,18 @@ class PointNet2Backbone(nn.Module):
         features = points[..., 3:].transpose(1, 2).contiguous() if self.input_feature_dim else None
         out: dict[str, Tensor] = {}
         inds_in_input = None
+        local_inds = []
         for k, sa in enumerate(self.sa, start=1):
             xyz, features, inds = sa(xyz, features)
+            local_inds.append(inds)
             inds_in_input = inds if inds_in_input is None else inds_in_input.gather(1, inds)
             out[f"sa{k}_xyz"], out[f"sa{k}_features"], out[f"sa{k}_inds"] = xyz, features, inds_in_input
         f3 = self.fp1(out["sa3_xyz"], out["sa4_xyz"], out["sa3_features"], out["sa4_features"])
-        f2 = self.fp2(out["sa2_xyz"], out["sa3_xyz"], out["sa2_features"], f3)
+        skip = out["sa2_features"]
+        if self.seed_sa1_skip:  # SA2 centres are SA1 points: gather their own SA1 features
+            own = out["sa1_features"].gather(2, local_inds[1][:, None].expand(-1, out["sa1_features"].shape[1], -1))
+            skip = torch.cat([skip, own], dim=1)
+        f2 = self.fp2(out["sa2_xyz"], out["sa3_xyz"], skip, f3)
         out["seed_xyz"], out["seed_features"], out["seed_inds"] = out["sa2_xyz"], f2, out["sa2_inds"]
         return out
 

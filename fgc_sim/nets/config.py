@@ -93,6 +93,11 @@ class NetConfig:
     )
     #: Feature-propagation MLPs: FP1 (SA4 into SA3), FP2 (into SA2, whose points are the seeds).
     fp_mlps: tuple[tuple[int, ...], ...] = ((256, 256), (256, 256))
+    #: Also feed each seed's own SA1 feature into FP2 (a skip connection one level finer
+    #: than PointNet++'s). Why: SA2 max-pools 16-32 neighbours from a 10 cm ball, which
+    #: washes out the seed's local surface orientation that decides its approach view
+    #: (docs/networks.md, "Where the view head loses the surface"). Off in both papers.
+    seed_sa1_skip: bool = False
     #: Divide grouped xyz offsets by the ball radius (votenet's ``normalize_xyz``).
     normalize_xyz: bool = True
     num_view: int = 300

@@ -34,21 +34,13 @@ from scipy.spatial import cKDTree
 
 from fgc_sim.envs.observation import above_table
 from fgc_sim.grasp.grasp_row import DEFAULT_HEIGHT, MAX_WIDTH, make_rows
-from fgc_sim.pointcloud import pca_normals
+from fgc_sim.pointcloud import oriented_normals
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about, voxel_downsample
 
 #: Default workspace (world.toml) with the observation's crop margin: rows outside are dropped.
 WORKSPACE_X = (0.16 - 0.05, 0.40 + 0.05)
 WORKSPACE_Y = (-0.12 - 0.05, 0.12 + 0.05)
-
-
-def estimate_normals(points: np.ndarray, tree: cKDTree, k: int, viewpoint: np.ndarray) -> np.ndarray:
-    """Unit normals (M, 3): smallest principal axis of the k nearest neighbours, towards ``viewpoint``."""
-    normals = pca_normals(points, tree, points, k)
-    flip = np.einsum("ij,ij->i", normals, viewpoint - points) < 0
-    normals[flip] *= -1
-    return normals
 
 
 def euclidean_clusters(tree: cKDTree, n: int, radius: float) -> np.ndarray:
@@ -93,7 +85,7 @@ class AntipodalHeuristicPolicy(BasePolicy):
             return empty_plan()
         camera = np.asarray(observation["extrinsics"], dtype=np.float64)[:3, 3]
         tree = cKDTree(pts)
-        normals = estimate_normals(pts, tree, self.k_normals, camera)
+        normals = oriented_normals(pts, tree, self.k_normals, camera)
         labels = euclidean_clusters(tree, len(pts), self.cluster_radius)
         counts = np.bincount(labels)
         good = counts >= self.min_cluster

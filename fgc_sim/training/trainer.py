@@ -54,6 +54,8 @@ class TrainConfig:
     #: A seed takes the targets of its object's nearest label point within this distance (m);
     #: farther seeds carry no grasp targets (``fgc_sim.nets.targets``).
     match_radius: float = DEFAULT_MATCH_RADIUS
+    #: ``NetConfig.seed_sa1_skip``: each seed also gets its own SA1 feature.
+    seed_sa1_skip: bool = False
 
     def __post_init__(self) -> None:
         if not (self.match_radius > 0 and math.isfinite(self.match_radius)):
@@ -61,7 +63,8 @@ class TrainConfig:
 
     def net_config(self):
         return make_config(self.model, self.preset, depth_classification=self.depth_classification,
-                           min_height=self.min_height)
+                           min_height=self.min_height,
+                           seed_sa1_skip=self.seed_sa1_skip)
 
     def loss_config(self) -> LossConfig:
         # The baseline trains angle/width only on seeds whose best label beats 0.1 (Fang et al.);
