@@ -93,6 +93,15 @@ def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path:
     np.testing.assert_array_equal(first, NetworkPolicy(checkpoint, passes=3, views_per_seed=2).plan(obs))
     with pytest.raises(ValueError, match="passes"):
         NetworkPolicy(checkpoint, passes=0)
+    # min_downward keeps exactly the pooled grasps whose approach points at least that far down
+    steep = NetworkPolicy(checkpoint, passes=3, views_per_seed=2, min_downward=0.05)
+    steep.decode_config = DecodeConfig(nms=False, collision=False, top_k=None)
+    kept = steep.plan(obs)
+    down = -wide[:, 10]  # row field R[2][0]: the world z of the approach (R's first column)
+    assert len(kept) == int((down >= 0.05).sum()) and 0 < len(kept) < len(wide)
+    assert np.all(-kept[:, 10] >= 0.05)
+    with pytest.raises(ValueError, match="min_downward"):
+        NetworkPolicy(checkpoint, min_downward=2.0)
 
 
 

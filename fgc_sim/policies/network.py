@@ -14,6 +14,10 @@ passes decodes as many seeds as the paper's network has (1024): 1 for the ``pape
 preset (GraspNet's single pass), 4 for the ``cpu`` preset's 256 seeds, of which only about
 60 lie on objects and a handful survive the collision check in one pass. One view per
 seed is GraspNet's and the default. Measured effect on success and AP: docs/networks.md.
+``min_downward`` (off by default) drops candidates whose approach points less steeply down
+in the world than that before the filter: the reach prior the antipodal heuristic applies
+(it keeps approaches with a downward component of at least 0.25), because the arm reaches
+down from beside the table and executes only the best row.
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -28,7 +32,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from fgc_sim.grasp.grasp_row import transform_rows
+from fgc_sim.grasp.grasp_row import ROTATION, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 
@@ -55,12 +59,18 @@ class NetworkPolicy(BasePolicy):
 
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
                  name: str | None = None, threads: int | None = None, passes: int | None = None,
-                 views_per_seed: int = 1, recentre: bool = False, max_approach_angle: float | None = None):
+                 views_per_seed: int = 1, recentre: bool = False, max_approach_angle: float | None = None,
+                 min_downward: float | None = None):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
         if max_approach_angle is not None and not 0 < max_approach_angle <= 90:
             raise ValueError(f"max_approach_angle must be in (0, 90] degrees, got {max_approach_angle!r}")
+        if min_downward is not None and not -1 <= min_downward <= 1:
+            raise ValueError(f"min_downward is the approach's downward component, in [-1, 1]; got {min_downward!r}")
+        # Drop grasps whose unit approach points less than this far down in the world (the arm
+        # stands beside the table and reaches down; the antipodal heuristic keeps >= 0.25). Off here.
+        self.min_downward = None if min_downward is None else float(min_downward)
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -104,7 +114,11 @@ class NetworkPolicy(BasePolicy):
                 points = torch.from_numpy(cloud[pick]).to(self.device)[None]
                 for end in self.model.forward_views(points, self.views_per_seed):
                     candidates.append(raw_grasps(end, cfg.depths, self.decode_config)[0])
-        rows = filter_rows(np.concatenate(candidates), torch.from_numpy(cloud), self.decode_config)
+        candidates = np.concatenate(candidates)
+        if self.min_downward is not None:
+            approach_world = candidates[:, ROTATION].reshape(-1, 3, 3)[:, :, 0] @ cam_to_world[:3, :3].T
+            candidates = candidates[-approach_world[:, 2] >= self.min_downward]
+        rows = filter_rows(candidates, torch.from_numpy(cloud), self.decode_config)
         if len(rows) == 0:
             return empty_plan()
         return finalize_rows(transform_rows(rows, cam_to_world))
