@@ -6,7 +6,10 @@ their xyz offsets (divided by the radius when ``normalize_xyz``) with their feat
 runs a shared MLP (pointwise linear, BN, ReLU) and max-pools over the group. Two feature
 propagation (FP) levels bring the SA4 features back to the SA3 points and then to the SA2
 points by inverse-distance interpolation of the three nearest neighbours, concatenated
-with the skip features and a shared MLP. The SA2 points are the seeds.
+with the skip features and a shared MLP. The SA2 points are the seeds. With
+``NetConfig.seed_sa1_skip`` FP2's skip features also hold each seed's own SA1 feature
+(every SA2 centre is an SA1 point), so the seeds keep their ~4 cm neighbourhood that
+SA2's 10 cm max-pool washes out (off by default; docs/networks.md).
 
 Output (``dict`` of tensors):
 
