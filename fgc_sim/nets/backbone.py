@@ -150,16 +150,16 @@ class PointNet2Backbone(nn.Module):
         features = points[..., 3:].transpose(1, 2).contiguous() if self.input_feature_dim else None
         out: dict[str, Tensor] = {}
         inds_in_input = None
-        local_inds = []
         for k, sa in enumerate(self.sa, start=1):
             xyz, features, inds = sa(xyz, features)
-            local_inds.append(inds)
+            if k == 2:
+                sa2_in_sa1 = inds  # the SA2 centres among the SA1 points
             inds_in_input = inds if inds_in_input is None else inds_in_input.gather(1, inds)
             out[f"sa{k}_xyz"], out[f"sa{k}_features"], out[f"sa{k}_inds"] = xyz, features, inds_in_input
         f3 = self.fp1(out["sa3_xyz"], out["sa4_xyz"], out["sa3_features"], out["sa4_features"])
         skip = out["sa2_features"]
         if self.seed_sa1_skip:  # SA2 centres are SA1 points: gather their own SA1 features
-            own = out["sa1_features"].gather(2, local_inds[1][:, None].expand(-1, out["sa1_features"].shape[1], -1))
+            own = out["sa1_features"].gather(2, sa2_in_sa1[:, None].expand(-1, out["sa1_features"].shape[1], -1))
             skip = torch.cat([skip, own], dim=1)
         f2 = self.fp2(out["sa2_xyz"], out["sa3_xyz"], skip, f3)
         out["seed_xyz"], out["seed_features"], out["seed_inds"] = out["sa2_xyz"], f2, out["sa2_inds"]
