@@ -8,6 +8,7 @@
     python bench/diag_ap_decode.py --data data/sim --checkpoint runs/fgc-hpm/model.pt
     python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1
     python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1 --recentre
+    python bench/diag_ap_decode.py --data data/sim --scoring mesh --collision-points 1 --policy-arg cells_per_seed=8
 
 For each ``NetworkPolicy.passes`` value (default: the policy's own) and each
 ``DecodeConfig.collision_points`` setting (``0`` = no collision check) the shipped
@@ -37,6 +38,7 @@ import torch
 
 from fgc_sim.bench.ap import (HIT_LEVELS, MESH_OUTCOMES, THRESHOLDS, TOP_K, dataset_label_params, label_hits,
                               label_scores, mesh_outcomes, precision_at_k, shard_labels, view_observation)
+from fgc_sim.cli.eval import parse_policy_args
 from fgc_sim.data.generate import read_shard
 from fgc_sim.policies.registry import load
 
@@ -58,6 +60,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="lookup: label hit levels; mesh: where re-evaluation on the mesh rejects each row")
     ap.add_argument("--recentre", action="store_true",
                     help="decode with DecodeConfig.recentre (grasps slid to the middle of the cloud between the pads)")
+    ap.add_argument("--policy-arg", action="append", default=[], metavar="KEY=VALUE",
+                    help="keyword argument for the policy's constructor, as fgc-sim-ap's (e.g. cells_per_seed=8)")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -69,13 +73,14 @@ def main(argv: list[str] | None = None) -> None:
     jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
     mesh = args.scoring == "mesh"
     labels = {k: shard_labels(scenes[k], params, meshes=mesh) for k in {k for k, _ in jobs}}
+    kwargs = dict(parse_policy_args(args.policy_arg))
     if args.checkpoint is not None:
         from fgc_sim.policies.network import NetworkPolicy
 
-        policy = NetworkPolicy(args.checkpoint)
+        policy = NetworkPolicy(args.checkpoint, **kwargs)
         args.policy = str(args.checkpoint)
     else:
-        policy = load(args.policy)
+        policy = load(args.policy, **kwargs)
     network = hasattr(policy, "passes")
     print(f"`python bench/diag_ap_decode.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
     print(f"{args.policy}, {args.split}, {len(jobs)} views, HPM ground truth, {args.scoring} scoring\n")

@@ -432,6 +432,38 @@ def test_raw_grasps_follow_the_decoding_rules(depth_cls):
                                    np_vp(end["approach"][0, i].double().numpy(), ai * np.pi / 12), atol=1e-6)
 
 
+@pytest.mark.parametrize("depth_cls", [True, False])
+def test_cells_per_seed_adds_each_seeds_best_scored_cells(depth_cls):
+    end = _fake_end(depth_cls)
+    plain = raw_grasps(end)[0]
+    k = 3
+    rows = raw_grasps(end, cfg=DecodeConfig(cells_per_seed=k))[0]
+    assert DecodeConfig().cells_per_seed is None
+    assert np.all(np.diff(rows[:, 0]) <= 0)
+    # The classified row of every seed is still there, bit for bit.
+    as_set = {tuple(np.round(r, 9)) for r in rows}
+    assert all(tuple(np.round(r, 9)) in as_set for r in plain)
+    pos = (end["objectness"][0].argmax(0) == 1).numpy()
+    pos[0] = False  # its widths are negative: every row of seed 0 is dropped
+    assert len(rows) == pos.sum() * (k + 1)
+    for i in np.flatnonzero(pos):
+        centre = end["seed_xyz"][0, i].double().numpy()
+        mine = rows[np.all(np.abs(rows[:, 13:16] - centre) < 1e-6, axis=1)]
+        best = torch.topk(end["grasp_score"][0, i].flatten(), k).values.double().numpy()
+        extra = np.sort(mine[:, 0])[::-1]
+        # The k best-scored cells plus the classified one (which may be one of them).
+        assert all(np.isclose(extra, b, atol=1e-6).any() for b in best)
+        for r in mine:  # each row's depth, width and rotation belong to its cell
+            ai, di = np.argwhere(np.isclose(end["grasp_score"][0, i].double().numpy(), r[0], atol=1e-7))[0]
+            assert r[3] == pytest.approx((di + 1) * 0.01)
+            w = end["grasp_width"][0, i, di] if depth_cls else end["grasp_width"][0, i, ai, di]
+            assert r[1] == pytest.approx(min(1.2 * float(w), 0.1), abs=1e-6)
+            np.testing.assert_allclose(r[4:13].reshape(3, 3),
+                                       np_vp(end["approach"][0, i].double().numpy(), ai * np.pi / 12), atol=1e-6)
+    with pytest.raises(ValueError, match="cells_per_seed"):
+        raw_grasps(end, cfg=DecodeConfig(cells_per_seed=0))
+
+
 def _forced_topdown_output():
     """An untrained cpu net on a box scene, every seed forced positive, top-down (camera +z), 8 cm wide."""
     torch.manual_seed(0)

@@ -198,6 +198,18 @@ def test_load_passes_a_name_keyword_to_the_policy():
     assert policies.load("fgc-hpm").name == "fgc-hpm" and not policies.load("fgc-hpm").decode_config.recentre
 
 
+def test_network_policy_decode_options_reach_its_decode_config():
+    """``--policy-arg cells_per_seed=8 --policy-arg collision_voxel=0.003`` set the decode; bad values are named."""
+    default = policies.load("fgc-hpm").decode_config
+    assert default.cells_per_seed is None and default.voxel_size == 0.01
+    wider = policies.load("fgc-hpm", cells_per_seed=8, collision_voxel=0.003).decode_config
+    assert wider.cells_per_seed == 8 and wider.voxel_size == 0.003
+    with pytest.raises(ValueError, match="cells_per_seed"):
+        policies.load("fgc-hpm", cells_per_seed=0)
+    with pytest.raises(ValueError, match="collision_voxel"):
+        policies.load("fgc-hpm", collision_voxel=0.0)
+
+
 @pytest.mark.parametrize("name", ["fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm"])
 def test_shipped_checkpoints_are_what_their_names_say(name):
     """Each shipped checkpoint loads by name, is the model and label set its name says, and stays small."""

@@ -90,6 +90,10 @@ class DecodeConfig:
     max_approach_angle: float | None = None
     #: Cloud points (nearest the grasp centre) whose principal axes give that normal.
     normal_neighbours: int = 16
+    #: Also emit each seed's this many best (angle, depth) cells by predicted grasp score,
+    #: besides its classified one, so the collision check can fall back on a feasible
+    #: rotation or depth of the same seed; None (the shipped default) emits one row per seed.
+    cells_per_seed: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -118,15 +122,36 @@ def raw_grasps(end: dict[str, Any], depths: Sequence[float] = DEFAULT_DEPTHS,
             sc, dep = sc_d.max(dim=2)
             ang = ang_d.gather(2, dep[..., None])[..., 0]
             width = w_d.gather(2, dep[..., None])[..., 0]
+        approach, seed_xyz = end["approach"].float(), end["seed_xyz"]
+        if cfg.cells_per_seed is not None:  # the classified cell, then the k best cells by score
+            if cfg.cells_per_seed < 1:
+                raise ValueError(f"cells_per_seed must be >= 1 or None, got {cfg.cells_per_seed}")
+            top_sc, cell = score.reshape(b, s, a * d).topk(min(cfg.cells_per_seed, a * d), dim=2)  # (B, S, k)
+            top_ang, top_dep = cell // d, cell % d
+            w_all = end["grasp_width"].float()
+            if w_all.dim() == 4:  # per-(angle, depth) widths
+                top_w = w_all.reshape(b, s, a * d).gather(2, cell)
+            else:  # one width per depth class
+                top_w = w_all.gather(2, top_dep)
+            k = cell.shape[2]
+            ang, dep = torch.cat([ang[..., None], top_ang], 2), torch.cat([dep[..., None], top_dep], 2)
+            sc, width = torch.cat([sc[..., None], top_sc], 2), torch.cat([width[..., None], top_w], 2)
+            approach = approach[:, :, None].expand(b, s, k + 1, 3)
+            seed_xyz = seed_xyz[:, :, None].expand(b, s, k + 1, 3)
+            ang, dep, sc, width = (t.reshape(b, s * (k + 1)) for t in (ang, dep, sc, width))
+            approach, seed_xyz = approach.reshape(b, -1, 3), seed_xyz.reshape(b, -1, 3)
+            objectness = end["objectness"].argmax(dim=1).repeat_interleave(k + 1, dim=1)
+        else:
+            objectness = end["objectness"].argmax(dim=1)
         width = (cfg.width_scale * width).clamp(0.0, cfg.max_width)
         angle = ang.float() * (np.pi / a)
-        rot = viewpoint_to_matrix(end["approach"].float(), angle)  # (B, S, 3, 3)
-        keep = (end["objectness"].argmax(dim=1) == 1) & (width >= cfg.min_width) & torch.isfinite(sc)
+        rot = viewpoint_to_matrix(approach, angle)  # (B, S', 3, 3)
+        keep = (objectness == 1) & (width >= cfg.min_width) & torch.isfinite(sc)
         depth_val = torch.as_tensor(depths, dtype=torch.float64)[dep.cpu()]
         out = []
         for i in range(b):
             k = keep[i].cpu()
-            rows = make_rows(rot[i].cpu().double().numpy()[k], end["seed_xyz"][i].cpu().double().numpy()[k],
+            rows = make_rows(rot[i].cpu().double().numpy()[k], seed_xyz[i].cpu().double().numpy()[k],
                              width[i].cpu().double().numpy()[k], depth_val[i].numpy()[k],
                              sc[i].cpu().double().numpy()[k], heights=cfg.height)
             out.append(rows[np.argsort(-rows[:, SCORE], kind="stable")])

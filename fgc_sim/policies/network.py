@@ -13,7 +13,11 @@ passes and views go through one collision check, NMS and top-k. The default numb
 passes decodes as many seeds as the paper's network has (1024): 1 for the ``paper``
 preset (GraspNet's single pass), 4 for the ``cpu`` preset's 256 seeds, of which only about
 60 lie on objects and a handful survive the collision check in one pass. One view per
-seed is GraspNet's and the default. Measured effect on success and AP: docs/networks.md.
+seed is GraspNet's and the default. ``cells_per_seed`` also decodes each seed's k best
+(angle, depth) cells by predicted score besides its classified one, and ``collision_voxel``
+sets the collision check's voxel (GraspNet's 1 cm by default): a colliding classified grasp
+then leaves its seed with feasible alternatives. Measured effect on success and AP:
+docs/networks.md.
 ``min_downward`` (off by default) drops candidates whose approach points less steeply down
 in the world than that before the filter: the reach prior the antipodal heuristic applies
 (it keeps approaches with a downward component of at least 0.25), because the arm reaches
@@ -60,7 +64,8 @@ class NetworkPolicy(BasePolicy):
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
                  name: str | None = None, threads: int | None = None, passes: int | None = None,
                  views_per_seed: int = 1, recentre: bool = False, max_approach_angle: float | None = None,
-                 min_downward: float | None = None):
+                 min_downward: float | None = None, cells_per_seed: int | None = None,
+                 collision_voxel: float | None = None):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
@@ -85,9 +90,18 @@ class NetworkPolicy(BasePolicy):
         self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
         # recentre: slide grasps to the middle of the cloud between the fingers; max_approach_angle:
         # drop grasps that approach more than that off the cloud's normal (both nets.decode, off here).
+        # cells_per_seed: also decode each seed's k best (angle, depth) cells by score; collision_voxel:
+        # the collision check's voxel (m; GraspNet's 1 cm by default). Both nets.decode, off here.
+        if cells_per_seed is not None and cells_per_seed < 1:
+            raise ValueError(f"cells_per_seed must be >= 1 or None, got {cells_per_seed!r}")
+        if collision_voxel is not None and not 0 < collision_voxel <= 0.05:
+            raise ValueError(f"collision_voxel is the collision check's voxel size in metres, in (0, 0.05]; "
+                             f"got {collision_voxel!r}")
         self.decode_config = DecodeConfig(top_k=top_k, recentre=bool(recentre),
                                           max_approach_angle=None if max_approach_angle is None
-                                          else float(max_approach_angle))
+                                          else float(max_approach_angle),
+                                          cells_per_seed=None if cells_per_seed is None else int(cells_per_seed),
+                                          **({} if collision_voxel is None else {"voxel_size": float(collision_voxel)}))
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path
