@@ -464,6 +464,30 @@ def test_cells_per_seed_adds_each_seeds_best_scored_cells(depth_cls):
         raw_grasps(end, cfg=DecodeConfig(cells_per_seed=0))
 
 
+def test_cells_per_seed_keeps_a_seed_whose_classified_grasp_collides():
+    """A seed whose classified grasp is too narrow for what it grasps survives through its next-best cell."""
+    seed = torch.tensor([[[0.0, 0.0, 0.5]]])
+    score = torch.full((1, 1, 12, 4), 0.5)
+    score[0, 0, 0, 0], score[0, 0, 3, 2] = 0.9, 0.8
+    angle_logits, depth_logits = torch.zeros(1, 1, 12), torch.zeros(1, 1, 4)
+    angle_logits[0, 0, 0] = depth_logits[0, 0, 0] = 5.0  # classified: angle 0, depth 1 cm ...
+    width = torch.full((1, 1, 4), 0.08 / 1.2)
+    width[0, 0, 0] = 0.01 / 1.2  # ... 1 cm wide: its fingers land inside a 4 cm ball
+    end = {"objectness": torch.tensor([[[-5.0], [5.0]]]), "grasp_score": score, "seed_xyz": seed,
+           "approach": torch.tensor([[[0.0, 0.0, 1.0]]]), "angle_logits": angle_logits,
+           "depth_logits": depth_logits, "grasp_width": width}
+    g = np.random.default_rng(0)
+    ball = g.normal(size=(400, 3))
+    ball = (0.02 * ball / np.linalg.norm(ball, axis=1, keepdims=True) + seed[0, 0].numpy()).astype(np.float32)
+    cfg = DecodeConfig(voxel_size=0.003)
+    assert len(filter_rows(raw_grasps(end, cfg=cfg)[0], ball, cfg)) == 0
+    cfg = DecodeConfig(voxel_size=0.003, cells_per_seed=2)
+    kept = filter_rows(raw_grasps(end, cfg=cfg)[0], ball, cfg)
+    assert len(kept) == 1
+    assert kept[0, 0] == pytest.approx(0.8) and kept[0, 3] == pytest.approx(0.03)
+    assert kept[0, 1] == pytest.approx(0.08)
+
+
 def _forced_topdown_output():
     """An untrained cpu net on a box scene, every seed forced positive, top-down (camera +z), 8 cm wide."""
     torch.manual_seed(0)

@@ -150,7 +150,7 @@ def raw_grasps(end: dict[str, Any], depths: Sequence[float] = DEFAULT_DEPTHS,
         depth_val = torch.as_tensor(depths, dtype=torch.float64)[dep.cpu()]
         out = []
         for i in range(b):
-            k = keep[i].cpu()
+            k = keep[i].cpu().numpy()  # a numpy mask: a 1-element tensor would index as the integer 1
             rows = make_rows(rot[i].cpu().double().numpy()[k], seed_xyz[i].cpu().double().numpy()[k],
                              width[i].cpu().double().numpy()[k], depth_val[i].numpy()[k],
                              sc[i].cpu().double().numpy()[k], heights=cfg.height)
