@@ -38,7 +38,7 @@ import torch
 
 from fgc_sim.bench.ap import (HIT_LEVELS, MESH_OUTCOMES, THRESHOLDS, TOP_K, dataset_label_params, label_hits,
                               label_scores, mesh_outcomes, precision_at_k, shard_labels, view_observation)
-from fgc_sim.cli.eval import parse_policy_args
+from fgc_sim.cli.eval import UsageError, parse_policy_args
 from fgc_sim.data.generate import read_shard
 from fgc_sim.policies.registry import load
 
@@ -64,6 +64,10 @@ def main(argv: list[str] | None = None) -> None:
                     help="keyword argument for the policy's constructor, as fgc-sim-ap's (e.g. cells_per_seed=8)")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
+    try:  # before the scenes and labels load, so a bad argument fails at once
+        kwargs = dict(parse_policy_args(args.policy_arg))
+    except UsageError as exc:
+        sys.exit(f"diag_ap_decode: {exc}")
     torch.set_num_threads(args.threads)
     params = dataset_label_params(args.data)
     shards = sorted((args.data / args.split).glob("scene_*.npz"))
@@ -73,7 +77,6 @@ def main(argv: list[str] | None = None) -> None:
     jobs = [(k, v) for k, sh in enumerate(scenes) for v in range(sh["points"].shape[0])][: args.views]
     mesh = args.scoring == "mesh"
     labels = {k: shard_labels(scenes[k], params, meshes=mesh) for k in {k for k, _ in jobs}}
-    kwargs = dict(parse_policy_args(args.policy_arg))
     if args.checkpoint is not None:
         from fgc_sim.policies.network import NetworkPolicy
 

@@ -95,6 +95,10 @@ class DecodeConfig:
     #: rotation or depth of the same seed; None (the shipped default) emits one row per seed.
     cells_per_seed: int | None = None
 
+    def __post_init__(self) -> None:
+        if self.cells_per_seed is not None and self.cells_per_seed < 1:
+            raise ValueError(f"cells_per_seed must be >= 1 or None, got {self.cells_per_seed!r}")
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
@@ -123,9 +127,8 @@ def raw_grasps(end: dict[str, Any], depths: Sequence[float] = DEFAULT_DEPTHS,
             ang = ang_d.gather(2, dep[..., None])[..., 0]
             width = w_d.gather(2, dep[..., None])[..., 0]
         approach, seed_xyz = end["approach"].float(), end["seed_xyz"]
+        objectness = end["objectness"].argmax(dim=1)  # (B, S)
         if cfg.cells_per_seed is not None:  # the classified cell, then the k best cells by score
-            if cfg.cells_per_seed < 1:
-                raise ValueError(f"cells_per_seed must be >= 1 or None, got {cfg.cells_per_seed}")
             top_sc, cell = score.reshape(b, s, a * d).topk(min(cfg.cells_per_seed, a * d), dim=2)  # (B, S, k)
             top_ang, top_dep = cell // d, cell % d
             w_all = end["grasp_width"].float()
@@ -140,9 +143,7 @@ def raw_grasps(end: dict[str, Any], depths: Sequence[float] = DEFAULT_DEPTHS,
             seed_xyz = seed_xyz[:, :, None].expand(b, s, k + 1, 3)
             ang, dep, sc, width = (t.reshape(b, s * (k + 1)) for t in (ang, dep, sc, width))
             approach, seed_xyz = approach.reshape(b, -1, 3), seed_xyz.reshape(b, -1, 3)
-            objectness = end["objectness"].argmax(dim=1).repeat_interleave(k + 1, dim=1)
-        else:
-            objectness = end["objectness"].argmax(dim=1)
+            objectness = objectness.repeat_interleave(k + 1, dim=1)
         width = (cfg.width_scale * width).clamp(0.0, cfg.max_width)
         angle = ang.float() * (np.pi / a)
         rot = viewpoint_to_matrix(approach, angle)  # (B, S', 3, 3)

@@ -92,8 +92,6 @@ class NetworkPolicy(BasePolicy):
         # drop grasps that approach more than that off the cloud's normal (both nets.decode, off here).
         # cells_per_seed: also decode each seed's k best (angle, depth) cells by score; collision_voxel:
         # the collision check's voxel (m; GraspNet's 1 cm by default). Both nets.decode, off here.
-        if cells_per_seed is not None and cells_per_seed < 1:
-            raise ValueError(f"cells_per_seed must be >= 1 or None, got {cells_per_seed!r}")
         if collision_voxel is not None and not 0 < collision_voxel <= 0.05:
             raise ValueError(f"collision_voxel is the collision check's voxel size in metres, in (0, 0.05]; "
                              f"got {collision_voxel!r}")
@@ -101,7 +99,8 @@ class NetworkPolicy(BasePolicy):
                                           max_approach_angle=None if max_approach_angle is None
                                           else float(max_approach_angle),
                                           cells_per_seed=None if cells_per_seed is None else int(cells_per_seed),
-                                          **({} if collision_voxel is None else {"voxel_size": float(collision_voxel)}))
+                                          voxel_size=DecodeConfig.voxel_size if collision_voxel is None
+                                          else float(collision_voxel))
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path
