@@ -199,15 +199,19 @@ def test_load_passes_a_name_keyword_to_the_policy():
 
 
 def test_network_policy_decode_options_reach_its_decode_config():
-    """``--policy-arg cells_per_seed=8 --policy-arg collision_voxel=0.003`` set the decode; bad values are named."""
+    """The shipped decode is 8 cells per seed on a 3 mm collision voxel; ``--policy-arg
+    cells_per_seed=null --policy-arg collision_voxel=0.01`` gives GraspNet's; bad values are named."""
     default = policies.load("fgc-hpm").decode_config
-    assert default.cells_per_seed is None and default.voxel_size == 0.01
-    wider = policies.load("fgc-hpm", cells_per_seed=8, collision_voxel=0.003).decode_config
-    assert wider.cells_per_seed == 8 and wider.voxel_size == 0.003
+    assert default.cells_per_seed == 8 and default.voxel_size == 0.003
+    graspnet = policies.load("fgc-hpm", cells_per_seed=None, collision_voxel=0.01).decode_config
+    assert graspnet.cells_per_seed is None and graspnet.voxel_size == 0.01
+    assert graspnet.voxel_size == type(graspnet)().voxel_size  # DecodeConfig keeps GraspNet's decode
     with pytest.raises(ValueError, match="cells_per_seed"):
         policies.load("fgc-hpm", cells_per_seed=0)
     with pytest.raises(ValueError, match="collision_voxel"):
         policies.load("fgc-hpm", collision_voxel=0.0)
+    with pytest.raises(ValueError, match="collision_voxel"):
+        policies.load("fgc-hpm", collision_voxel=None)
 
 
 @pytest.mark.parametrize("name", ["fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -217,6 +218,10 @@ def test_model_card_records_the_training_scheme(trained: Path, tiny_data: Path, 
     assert "50% of labelled seeds at their best labelled view" in card  # TrainConfig default
     assert "| view-loss weight of targets > 0 | 10 |" in card
     assert "| seed-to-label match radius | 10 mm |" in card
+    assert "| seed features | FP2 output (GraspNet's) |" in card
+    ap = {"test_seen": {"mAP": 12.345, "AP0.3": 1.0, "AP0.7": 0.5, "views": 4}}
+    card = (ship(trained, tmp_path / "fgc-hpm", "fgc-hpm", [], tiny_data, ap={"mesh": ap}) / "README.md").read_text()
+    assert "| AP test_seen (HPM ground truth, mesh) | mAP 12.35, AP0.3 1.00, AP0.7 0.50 (4 views) |" in card
 
 
 def test_match_radius_must_be_a_positive_distance():
@@ -253,3 +258,18 @@ def test_ap_cli_keep_adds_rows_and_refuses_other_settings(tiny_data: Path, tmp_p
     assert ap_cli.main([*base, "--policies", "random", "--keep", "--policy-arg", "no_such_arg=1"]) == 2
     assert ap_cli.main([*base, "--policies", "random", "--keep", "--policy-arg", "not-a-pair"]) == 2
     assert json.loads((out / "ap.json").read_text()) == saved  # nothing lost
+
+
+def test_model_card_train_command_reproduces_the_run_config():
+    """The card's ``fgc-sim-train`` line parses back to the run's model, labels and architecture flags."""
+    import shlex
+
+    from fgc_sim.cli.train import build_parser
+    from fgc_sim.training.model_card import train_command
+
+    tc = {**asdict(TrainConfig(epochs=12, seed=3, seed_sa1_skip=True)), "depth_classification": False}
+    args = build_parser().parse_args(shlex.split(train_command(tc, "runs/x"))[1:])
+    assert (args.model, args.labels, args.epochs, args.seed) == ("fgc", tc["labels"], 12, 3)
+    assert args.no_depth and args.seed_sa1_skip and str(args.out) == "runs/x"
+    with pytest.raises(ValueError, match="lr"):
+        train_command({**tc, "lr": 0.5}, "runs/x")

@@ -13,10 +13,12 @@ passes and views go through one collision check, NMS and top-k. The default numb
 passes decodes as many seeds as the paper's network has (1024): 1 for the ``paper``
 preset (GraspNet's single pass), 4 for the ``cpu`` preset's 256 seeds, of which only about
 60 lie on objects and a handful survive the collision check in one pass. One view per
-seed is GraspNet's and the default. ``cells_per_seed`` also decodes each seed's k best
-(angle, depth) cells by predicted score besides its classified one, and ``collision_voxel``
-sets the collision check's voxel (GraspNet's 1 cm by default): a colliding classified grasp
-then leaves its seed with feasible alternatives. Measured effect on success and AP:
+seed is GraspNet's and the default. ``cells_per_seed`` (8 by default) also decodes each
+seed's k best (angle, depth) cells by predicted score besides its classified one, and
+``collision_voxel`` (3 mm by default, the antipodal heuristic's) sets the collision check's
+voxel: a colliding classified grasp then leaves its seed with feasible alternatives, and a
+grasp is not rejected for cloud points a 1 cm voxel moved into its fingers. GraspNet's own
+decode is ``cells_per_seed=None, collision_voxel=0.01``. Measured effect on success and AP:
 docs/networks.md.
 ``min_downward`` (off by default) drops candidates whose approach points less steeply down
 in the world than that before the filter: the reach prior the antipodal heuristic applies
@@ -45,6 +47,14 @@ from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm")
 
 
+#: The shipped decode (docs/networks.md "More cells per seed, a finer collision check"): each
+#: seed's 8 best-scored (angle, depth) cells besides its classified one, collision check on a
+#: 3 mm voxel grid. It doubles the mesh AP of every shipped network over GraspNet's decode
+#: (one cell per seed, 1 cm voxel: ``cells_per_seed=None, collision_voxel=0.01``).
+DEFAULT_CELLS_PER_SEED = 8
+DEFAULT_COLLISION_VOXEL = 0.003
+
+
 def policies_dir() -> Path:
     return PROJECT_ROOT / "policies"
 
@@ -64,8 +74,8 @@ class NetworkPolicy(BasePolicy):
     def __init__(self, checkpoint: str | Path, seed: int = 0, device: str = "auto", top_k: int = 50,
                  name: str | None = None, threads: int | None = None, passes: int | None = None,
                  views_per_seed: int = 1, recentre: bool = False, max_approach_angle: float | None = None,
-                 min_downward: float | None = None, cells_per_seed: int | None = None,
-                 collision_voxel: float | None = None):
+                 min_downward: float | None = None, cells_per_seed: int | None = DEFAULT_CELLS_PER_SEED,
+                 collision_voxel: float = DEFAULT_COLLISION_VOXEL):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
@@ -90,17 +100,16 @@ class NetworkPolicy(BasePolicy):
         self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
         # recentre: slide grasps to the middle of the cloud between the fingers; max_approach_angle:
         # drop grasps that approach more than that off the cloud's normal (both nets.decode, off here).
-        # cells_per_seed: also decode each seed's k best (angle, depth) cells by score; collision_voxel:
-        # the collision check's voxel (m; GraspNet's 1 cm by default). Both nets.decode, off here.
-        if collision_voxel is not None and not 0 < collision_voxel <= 0.05:
+        # cells_per_seed: also decode each seed's k best (angle, depth) cells by score (None: only the
+        # classified one, GraspNet's); collision_voxel: the collision check's voxel (m; GraspNet's 1 cm).
+        if not isinstance(collision_voxel, (int, float)) or not 0 < collision_voxel <= 0.05:
             raise ValueError(f"collision_voxel is the collision check's voxel size in metres, in (0, 0.05]; "
                              f"got {collision_voxel!r}")
         self.decode_config = DecodeConfig(top_k=top_k, recentre=bool(recentre),
                                           max_approach_angle=None if max_approach_angle is None
                                           else float(max_approach_angle),
                                           cells_per_seed=None if cells_per_seed is None else int(cells_per_seed),
-                                          voxel_size=DecodeConfig.voxel_size if collision_voxel is None
-                                          else float(collision_voxel))
+                                          voxel_size=float(collision_voxel))
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
         self.checkpoint = path

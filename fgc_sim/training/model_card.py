@@ -2,22 +2,33 @@
 
 The card records what anyone needs to reproduce or judge the checkpoint: the commands
 (dataset and training), the dataset configuration, seed, wall time, device, final losses,
-parameter count, and the AP when it has been measured.
+parameter count, and the AP when it has been measured. Shipping a run:
+
+    python -m fgc_sim.training.model_card --run runs/fgc-hpm --name fgc-hpm --data data/sim \
+        --ap eval/ap/ap.json --ap eval/ap-mesh/ap.json
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
 from fgc_sim.cache import atomic_write
 from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS
+from fgc_sim.paths import PROJECT_ROOT
+
+#: How the dataset behind every shipped checkpoint is made (the card's first command).
+DATASET_COMMAND = ("fgc-sim-dataset --out data/sim --workers 2            "
+                   "# ~11 min on 2 cores (CoACD + labels of 50 objects, 156 scenes)")
 
 
 def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], commands: list[str],
-                ap: dict[str, Any] | None = None) -> str:
+                ap: dict[str, dict[str, Any]] | None = None) -> str:
+    """The card's Markdown; ``ap`` maps a scoring ("lookup", "mesh") to its per-split AP results."""
     tc = summary["train_config"]
     model = "FGC-GraspNet" if tc["model"] == "fgc" else "GraspNet baseline (Fang et al.)"
     if tc["model"] == "fgc" and tc.get("depth_classification") is False:
@@ -37,18 +48,25 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
         f"| training views (`--teacher-views`) | {_teacher(tc)} |",
         f"| view-loss weight of targets > 0 | {tc.get('view_positive_weight', 1.0):g} |",
         f"| seed-to-label match radius | {1000 * tc.get('match_radius', DEFAULT_MATCH_RADIUS):g} mm |",
+        f"| seed features | {_seed_features(tc)} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
         f"| loss per epoch | {per_epoch} |",
         f"| dataset | {dataset.get('train_scenes')} train scenes x {dataset.get('views_per_scene')} views, "
         f"{dataset.get('points_per_view')} points/view, seed {dataset.get('seed')} |",
     ]
-    if ap:
-        for split, r in ap.items():
-            lines.append(f"| AP {split} (HPM ground truth) | mAP {r['mAP']:.2f}, AP0.3 {r['AP0.3']:.2f}, "
+    for scoring, per_split in (ap or {}).items():
+        for split, r in per_split.items():
+            lines.append(f"| AP {split} (HPM ground truth, {scoring}) | mAP {r['mAP']:.2f}, AP0.3 {r['AP0.3']:.2f}, "
                          f"AP0.7 {r['AP0.7']:.2f} ({r['views']} views) |")
     lines += ["", "Loss curves: `loss.png`. Success rates of this policy: `eval/` tables.", ""]
     return "\n".join(lines)
+
+
+def _seed_features(tc: dict[str, Any]) -> str:
+    if tc.get("seed_sa1_skip"):
+        return "FP2 output plus the seed's own SA1 feature (`--seed-sa1-skip`)"
+    return "FP2 output (GraspNet's)"
 
 
 def _teacher(tc: dict[str, Any]) -> str:
@@ -59,7 +77,7 @@ def _teacher(tc: dict[str, Any]) -> str:
 
 
 def ship(run_dir: Path, dest: Path, name: str, commands: list[str], dataset_root: Path,
-         ap: dict[str, Any] | None = None) -> Path:
+         ap: dict[str, dict[str, Any]] | None = None) -> Path:
     """Copy ``run_dir/model.pt`` and ``loss.png`` to ``dest`` and write ``dest/README.md``."""
     run_dir, dest = Path(run_dir), Path(dest)
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -72,3 +90,56 @@ def ship(run_dir: Path, dest: Path, name: str, commands: list[str], dataset_root
     atomic_write(dest / "README.md", lambda p: p.write_text(card))
     atomic_write(dest / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=1) + "\n"))
     return dest
+
+
+def train_command(tc: dict[str, Any], out: str) -> str:
+    """The ``fgc-sim-train`` line that reproduces a run's ``train_config`` on ``data/sim``."""
+    from fgc_sim.training.trainer import TrainConfig
+
+    default = TrainConfig()
+    for key in ("batch_size", "lr", "teacher_views", "view_positive_weight", "min_height", "match_radius"):
+        if tc.get(key, getattr(default, key)) != getattr(default, key):
+            raise ValueError(f"train_config.{key} = {tc[key]!r} is not fgc-sim-train's default; "
+                             "add its flag to train_command")
+    parts = [f"fgc-sim-train --model {tc['model']} --labels {tc['labels']} --preset {tc['preset']}"]
+    if tc.get("depth_classification") is False:
+        parts.append("--no-depth")
+    if tc.get("seed_sa1_skip"):
+        parts.append("--seed-sa1-skip")
+    if tc["seed"] != default.seed:
+        parts.append(f"--seed {tc['seed']}")
+    parts.append(f"--data data/sim --epochs {tc['epochs']} --out {out}")
+    return " ".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m fgc_sim.training.model_card",
+                                description="Copy a training run into policies/<name>/ and write its model card.")
+    p.add_argument("--run", type=Path, required=True, help="fgc-sim-train's --out folder")
+    p.add_argument("--name", required=True, help="the policy name (policies/<name>/)")
+    p.add_argument("--data", type=Path, required=True, help="the dataset the run was trained on")
+    p.add_argument("--ap", type=Path, action="append", default=[],
+                   help="an fgc-sim-ap ap.json whose row named --name goes into the card (repeatable)")
+    p.add_argument("--dest", type=Path, default=None, help="default: policies/<name> in the project")
+    args = p.parse_args(argv)
+    try:
+        summary = json.loads((args.run / "summary.json").read_text())
+        commands = ["pip install torch==2.13.0 -e .", DATASET_COMMAND,
+                    train_command(summary["train_config"], f"runs/{args.name}"),
+                    f"mkdir -p policies/{args.name} && cp runs/{args.name}/model.pt policies/{args.name}/"]
+        ap = {}
+        for path in args.ap:
+            table = json.loads(path.read_text())
+            if args.name not in table["results"]:
+                raise ValueError(f"{path} has no row named {args.name!r} (rows: {', '.join(table['results'])})")
+            ap[table["scoring"]] = table["results"][args.name]
+        dest = ship(args.run, args.dest or PROJECT_ROOT / "policies" / args.name, args.name, commands, args.data, ap)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        print(f"model_card: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {dest}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
