@@ -216,7 +216,8 @@ def test_network_policy_decode_options_reach_its_decode_config():
 
 @pytest.mark.parametrize("name", ["fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm"])
 def test_shipped_checkpoints_are_what_their_names_say(name):
-    """Each shipped checkpoint loads by name, is the model and label set its name says, and stays small."""
+    """Each shipped checkpoint loads by name, is the model and label set its name says (all five
+    with the seed SA1 skip, as their cards and docs/networks.md say), and stays small."""
     import json
 
     from fgc_sim.policies.network import SHIPPED, policies_dir
@@ -228,4 +229,5 @@ def test_shipped_checkpoints_are_what_their_names_say(name):
     family, labels = name.split("-")[0], name.split("-")[-1]
     assert cfg.model == {"fgc": "fgc", "graspnet": "baseline"}[family] and cfg.preset == "cpu"
     assert cfg.depth_classification == (family == "fgc" and "nodepth" not in name)
+    assert cfg.seed_sa1_skip
     assert json.loads((folder / "summary.json").read_text())["train_config"]["labels"] == labels
