@@ -59,7 +59,12 @@ def render_card(name: str, summary: dict[str, Any], dataset: dict[str, Any], com
         for split, r in per_split.items():
             lines.append(f"| AP {split} (HPM ground truth, {scoring}) | mAP {r['mAP']:.2f}, AP0.3 {r['AP0.3']:.2f}, "
                          f"AP0.7 {r['AP0.7']:.2f} ({r['views']} views) |")
-    lines += ["", "Loss curves: `loss.png`. Success rates of this policy: `eval/` tables.", ""]
+    from fgc_sim.policies.network import DEFAULT_CELLS_PER_SEED, DEFAULT_COLLISION_VOXEL
+
+    lines += ["", f"As a policy (`NetworkPolicy`, and the AP above) it decodes each seed's {DEFAULT_CELLS_PER_SEED} "
+              f"best-scored (angle, depth) cells besides its classified one and checks collisions on a "
+              f"{1000 * DEFAULT_COLLISION_VOXEL:g} mm voxel grid (docs/networks.md, \"The shipped checkpoints\").",
+              "", "Loss curves: `loss.png`. Success rates of this policy: `eval/` tables.", ""]
     return "\n".join(lines)
 
 
