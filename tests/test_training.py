@@ -273,3 +273,20 @@ def test_model_card_train_command_reproduces_the_run_config():
     assert args.no_depth and args.seed_sa1_skip and str(args.out) == "runs/x"
     with pytest.raises(ValueError, match="lr"):
         train_command({**tc, "lr": 0.5}, "runs/x")
+
+
+def test_model_card_cli_ships_a_run_with_its_ap_and_names_a_missing_row(trained: Path, tiny_data: Path,
+                                                                       tmp_path: Path, capsys):
+    """``python -m fgc_sim.training.model_card`` writes nothing when an ap.json lacks the policy's row."""
+    from fgc_sim.training.model_card import main
+
+    row = {"test_seen": {"mAP": 7.0, "AP0.3": 8.0, "AP0.7": 2.0, "views": 4}}
+    ap = tmp_path / "ap.json"
+    ap.write_text(json.dumps({"scoring": "mesh", "results": {"other": row}}))
+    dest = tmp_path / "card"
+    args = ["--run", str(trained), "--name", "fgc-hpm", "--data", str(tiny_data), "--ap", str(ap), "--dest", str(dest)]
+    assert main(args) == 2 and "no row named 'fgc-hpm'" in capsys.readouterr().err and not dest.exists()
+    ap.write_text(json.dumps({"scoring": "mesh", "results": {"fgc-hpm": row}}))
+    assert main(args) == 0
+    card = (dest / "README.md").read_text()
+    assert "--data data/sim --epochs" in card and "| AP test_seen (HPM ground truth, mesh) | mAP 7.00" in card

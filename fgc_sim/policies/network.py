@@ -49,7 +49,7 @@ SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hp
 
 #: The shipped decode (docs/networks.md "More cells per seed, a finer collision check"): each
 #: seed's 8 best-scored (angle, depth) cells besides its classified one, collision check on a
-#: 3 mm voxel grid. It doubles the mesh AP of every shipped network over GraspNet's decode
+#: 3 mm voxel grid. It raises the shipped networks' mesh AP by 25-60 % over GraspNet's decode
 #: (one cell per seed, 1 cm voxel: ``cells_per_seed=None, collision_voxel=0.01``).
 DEFAULT_CELLS_PER_SEED = 8
 DEFAULT_COLLISION_VOXEL = 0.003
