@@ -19,7 +19,6 @@ from typing import Any
 
 from fgc_sim.cache import atomic_write
 from fgc_sim.nets.targets import DEFAULT_MATCH_RADIUS
-from fgc_sim.paths import PROJECT_ROOT
 
 #: How the dataset behind every shipped checkpoint is made (the card's first command).
 DATASET_COMMAND = ("fgc-sim-dataset --out data/sim --workers 2            "
@@ -127,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="an fgc-sim-ap ap.json whose row named --name goes into the card (repeatable)")
     p.add_argument("--dest", type=Path, default=None, help="default: policies/<name> in the project")
     args = p.parse_args(argv)
+    from fgc_sim.policies.network import policies_dir
+
     try:
         summary = json.loads((args.run / "summary.json").read_text())
         commands = ["pip install torch==2.13.0 -e .", DATASET_COMMAND,
@@ -138,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.name not in table["results"]:
                 raise ValueError(f"{path} has no row named {args.name!r} (rows: {', '.join(table['results'])})")
             ap[table["scoring"]] = table["results"][args.name]
-        dest = ship(args.run, args.dest or PROJECT_ROOT / "policies" / args.name, args.name, commands, args.data, ap)
+        dest = ship(args.run, args.dest or policies_dir() / args.name, args.name, commands, args.data, ap)
     except (FileNotFoundError, ValueError, KeyError) as exc:
         print(f"model_card: {exc}", file=sys.stderr)
         return 2
