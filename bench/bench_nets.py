@@ -8,7 +8,10 @@ randomly subsampled to the preset's input size (20,000 for ``paper``: all of it;
 ``cpu``), then forward (eval, no grad) and decode (objectness, NMS, collision check
 against the full voxelised 20,000-point cloud, top 50). Times are medians over
 ``--repeats`` runs after one warm-up. Training: samples/s of forward with labels + loss +
-backward + Adam step on the ``cpu`` preset (labels prepared once, as a data loader would).
+backward + Adam step per preset (labels prepared once, as a data loader would), and the
+hours that many samples/s needs for the shipped checkpoints' training run (12 epochs of
+120 scenes x 4 views = 5,760 samples), which is why only the ``cpu`` preset is trained
+on this machine.
 
 Reference: Contact-GraspNet is reported at about 1.5 s per 20,000-point scene here.
 Prints a Markdown table.
@@ -74,9 +77,13 @@ def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, 
     }
 
 
-def bench_training(variant: str, batch: int, iters: int, seed: int = 0) -> dict:
+#: Samples the shipped checkpoints were trained on: 12 epochs x 120 scenes x 4 views.
+SHIPPED_TRAINING_SAMPLES = 12 * 120 * 4
+
+
+def bench_training(variant: str, batch: int, iters: int, preset: str = "cpu", seed: int = 0) -> dict:
     model, depth_cls = VARIANTS[variant]
-    cfg = make_config(model, "cpu", depth_cls)
+    cfg = make_config(model, preset, depth_cls)
     torch.manual_seed(seed)
     net = build_model(cfg).train()
     scenes = [box_scene(n_points=cfg.num_points, n_boxes=3, seed=seed + b) for b in range(batch)]
@@ -109,6 +116,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--train-batch", type=int, default=2)
     ap.add_argument("--train-iters", type=int, default=5)
+    ap.add_argument("--train-presets", nargs="+", default=["paper", "cpu"], choices=["paper", "cpu"])
     ap.add_argument("--no-train", action="store_true")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -126,11 +134,14 @@ def main() -> None:
     print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
     if args.no_train:
         return
-    print("\n| model (training) | batch | s / step | samples / s |")
-    print("|---|---:|---:|---:|")
-    for variant in args.models:
-        r = bench_training(variant, args.train_batch, args.train_iters)
-        print(f"| {r['model']} | {r['batch']} | {r['step_s']:.3f} | {r['samples_per_s']:.2f} |", flush=True)
+    print(f"\n| model (training) | batch | s / step | samples / s | h for {SHIPPED_TRAINING_SAMPLES:,} samples |")
+    print("|---|---:|---:|---:|---:|")
+    for preset in args.train_presets:
+        for variant in args.models:
+            r = bench_training(variant, args.train_batch, args.train_iters, preset)
+            hours = SHIPPED_TRAINING_SAMPLES / r["samples_per_s"] / 3600
+            print(f"| {r['model']} | {r['batch']} | {r['step_s']:.3f} | {r['samples_per_s']:.2f} | {hours:.1f} |",
+                  flush=True)
 
 
 if __name__ == "__main__":

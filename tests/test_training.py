@@ -195,6 +195,28 @@ def test_mesh_rescoring_agrees_with_the_labels_on_their_own_grasps(tiny_data: Pa
         mesh_scores(rows, shard_labels(shard, dataset_label_params(tiny_data)), "hpm")
 
 
+def test_label_ceiling_rows_are_the_seen_labels_best_first(tiny_data: Path):
+    """The ceiling's rows are feasible label grasps at points the camera sees, NMS-separated, best first."""
+    from fgc_sim.bench.ap import MATCH_RADIUS, dataset_label_params, label_ceiling_rows, label_scores, shard_labels
+    from fgc_sim.bench.ap import view_observation
+    from fgc_sim.data.generate import read_shard
+    from fgc_sim.nets.decode import grasp_nms
+    from scipy.spatial import cKDTree
+
+    shard = read_shard(sorted((tiny_data / "test_seen").glob("scene_*.npz"))[0])
+    scene = shard_labels(shard, dataset_label_params(tiny_data))
+    cloud = view_observation(shard, 0)["points"].astype(np.float64)
+    rows = label_ceiling_rows(scene, cloud, "hpm")
+    assert 0 < len(rows) <= 50
+    assert np.all(np.diff(rows[:, 0]) <= 0)  # best label score first
+    np.testing.assert_allclose(label_scores(rows, scene, "hpm"), rows[:, 0], atol=1e-6)  # feasible, scored as labelled
+    assert (rows[:, 0] > 0).all()
+    assert len(grasp_nms(rows)) == len(rows)  # already NMS-separated
+    assert (cKDTree(cloud).query(rows[:, 13:16])[0] <= MATCH_RADIUS).all()  # only points the camera sees
+    assert len(label_ceiling_rows(scene, cloud + 1.0, "hpm")) == 0  # a cloud a metre off sees no label point
+    assert len(label_ceiling_rows(scene, cloud, "hpm", top_k=3)) == min(3, len(rows))
+
+
 def test_ap_with_mesh_scoring(tiny_data: Path, trained: Path):
     res = evaluate_ap(NetworkPolicy(trained / "model.pt"), tiny_data, splits=("test_seen",), progress=False,
                       scoring="mesh")

@@ -35,7 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fgc_sim.data.generate import TABLE_CLEARANCE, TABLE_Z, DatasetConfig, load_labelled_object, read_shard
-from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, TRANSLATION, WIDTH
+from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, ROW_SIZE, TRANSLATION, WIDTH
 from fgc_sim.grasp.rescore import GraspScorer
 from fgc_sim.grasp.scene_labels import grasps_collide_in_scene
 from fgc_sim.grasp.status import GraspStatus
@@ -200,6 +200,25 @@ def label_hits(rows: np.ndarray, scene: SceneLabels, metric: str) -> np.ndarray:
         sc = feasible_scores(scene, k, p, metric)
         hits[i] = (True, sc.max() > 0, sc[v].max() > 0, sc[v, a].max() > 0, sc[v, a, d] > 0)
     return hits
+
+
+def label_ceiling_rows(scene: SceneLabels, cloud: np.ndarray, metric: str, top_k: int = TOP_K) -> np.ndarray:
+    """What a network that reproduced its labels exactly would return for one view (the AP's ceiling).
+
+    Every feasible positive label grasp (valid, free of its own object and of the scene) at a
+    label point within ``MATCH_RADIUS`` of the view's world-frame ``cloud`` (one the camera
+    sees), best label score first, through the decode's grasp NMS, cut to ``top_k``.
+    Privileged ground truth: a diagnostic (``bench/diag_label_ceiling.py``), not a policy.
+    """
+    from fgc_sim.grasp.scene_labels import grasp_rows
+    from fgc_sim.nets.decode import grasp_nms
+
+    rows = np.concatenate([grasp_rows(lab, pose, metric, collision=coll).reshape(-1, ROW_SIZE)
+                           for lab, pose, coll in zip(scene.objects, scene.poses, scene.collisions)])
+    if len(rows):
+        dist, _ = cKDTree(np.asarray(cloud, np.float64)).query(rows[:, TRANSLATION])
+        rows = rows[dist <= MATCH_RADIUS]
+    return rows[grasp_nms(rows)][:top_k] if len(rows) else rows
 
 
 def precision_at_k(scores: np.ndarray, threshold: float, top_k: int = TOP_K) -> np.ndarray:
