@@ -2,6 +2,7 @@
 
     python bench/bench_nets.py                         # all models, both presets, 1 thread
     python bench/bench_nets.py --models fgc --presets cpu --repeats 5 --threads 2
+    python bench/bench_nets.py --device cuda --presets paper --train-presets paper   # the CUDA check
 
 Inference: a synthetic 20,000-point table-top cloud (``fgc_sim.nets.synthetic``) is
 randomly subsampled to the preset's input size (20,000 for ``paper``: all of it; 5,000 for
@@ -12,6 +13,10 @@ backward + Adam step per preset (labels prepared once, as a data loader would), 
 hours that many samples/s needs for the shipped checkpoints' training run (12 epochs of
 120 scenes x 4 views = 5,760 samples), which is why only the ``cpu`` preset is trained
 on this machine.
+
+``--device cuda`` runs the forward passes and training steps on the GPU (timed after a
+``torch.cuda.synchronize``; the decode stays on the CPU, as in ``NetworkPolicy``, whose
+rows are NumPy) and exits with a message when no CUDA device is present.
 
 Reference: Contact-GraspNet is reported at about 1.5 s per 20,000-point scene here.
 Prints a Markdown table.
@@ -37,34 +42,44 @@ VARIANTS = {
 }
 
 
-def _median_time(fn, repeats: int) -> tuple[float, object]:
+def _sync(device: torch.device) -> None:
+    """Wait for queued GPU work, so a wall-clock interval holds the kernels it launched."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _median_time(fn, repeats: int, device: torch.device = torch.device("cpu")) -> tuple[float, object]:
     out = fn()  # warm-up
+    _sync(device)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
+        _sync(device)
         times.append(time.perf_counter() - t0)
     return statistics.median(times), out
 
 
-def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, seed: int = 0) -> dict:
+def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, seed: int = 0,
+                    device: torch.device = torch.device("cpu")) -> dict:
     model, depth_cls = VARIANTS[variant]
     cfg = make_config(model, preset, depth_cls)
     torch.manual_seed(seed)
-    net = build_model(cfg).eval()
+    net = build_model(cfg).to(device).eval()
     rng = np.random.default_rng(seed)
     dcfg = DecodeConfig()
 
     def subsample() -> torch.Tensor:
         idx = rng.choice(len(cloud), cfg.num_points, replace=len(cloud) < cfg.num_points)
-        return torch.from_numpy(cloud[idx])[None]
+        return torch.from_numpy(cloud[idx])[None].to(device)
 
     def forward(pts):
         with torch.no_grad():
             return net(pts)
 
-    t_sub, pts = _median_time(subsample, repeats)
-    t_fwd, end = _median_time(lambda: forward(pts), repeats)
+    t_sub, pts = _median_time(subsample, repeats, device)
+    t_fwd, end = _median_time(lambda: forward(pts), repeats, device)
+    end = {k: v.cpu() if isinstance(v, torch.Tensor) else v for k, v in end.items()}
     # Untrained weights: make every seed a positive with a valid width, so decode handles
     # all of them (the worst case for NMS and the collision check).
     end["objectness"][:, 1] += 100.0
@@ -81,14 +96,15 @@ def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, 
 SHIPPED_TRAINING_SAMPLES = 12 * 120 * 4
 
 
-def bench_training(variant: str, batch: int, iters: int, preset: str = "cpu", seed: int = 0) -> dict:
+def bench_training(variant: str, batch: int, iters: int, preset: str = "cpu", seed: int = 0,
+                   device: torch.device = torch.device("cpu")) -> dict:
     model, depth_cls = VARIANTS[variant]
     cfg = make_config(model, preset, depth_cls)
     torch.manual_seed(seed)
-    net = build_model(cfg).train()
+    net = build_model(cfg).to(device).train()
     scenes = [box_scene(n_points=cfg.num_points, n_boxes=3, seed=seed + b) for b in range(batch)]
-    labels = [prepare_labels(s.labels) for s in scenes]
-    pts = torch.from_numpy(np.stack([s.cloud for s in scenes]))
+    labels = [prepare_labels(s.labels).to(device) for s in scenes]
+    pts = torch.from_numpy(np.stack([s.cloud for s in scenes])).to(device)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
 
     def step():
@@ -100,9 +116,11 @@ def bench_training(variant: str, batch: int, iters: int, preset: str = "cpu", se
         return loss.item()
 
     step()  # warm-up
+    _sync(device)
     t0 = time.perf_counter()
     for _ in range(iters):
         step()
+    _sync(device)
     sec = time.perf_counter() - t0
     return {"model": cfg.name, "batch": batch, "iters": iters, "step_s": sec / iters,
             "samples_per_s": batch * iters / sec}
@@ -118,17 +136,22 @@ def main() -> None:
     ap.add_argument("--train-iters", type=int, default=5)
     ap.add_argument("--train-presets", nargs="+", default=["paper", "cpu"], choices=["paper", "cpu"])
     ap.add_argument("--no-train", action="store_true")
+    ap.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     args = ap.parse_args()
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise SystemExit("bench_nets: --device cuda, but torch sees no CUDA device (torch.cuda.is_available() is False)")
+    device = torch.device(args.device)
     torch.set_num_threads(args.threads)
     cloud = box_scene(n_points=20000, n_boxes=3, seed=0, labels=False).cloud
 
-    print(f"torch {torch.__version__}, {args.threads} thread(s), {platform.processor() or platform.machine()}, "
+    where = torch.cuda.get_device_name(device) if device.type == "cuda" else platform.processor() or platform.machine()
+    print(f"torch {torch.__version__}, {args.device}, {args.threads} CPU thread(s), {where}, "
           f"repeats {args.repeats} (median)\n")
     print("| model | params | input pts | seeds | subsample s | forward s | decode s | total s | rows |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for preset in args.presets:
         for variant in args.models:
-            r = bench_inference(variant, preset, cloud, args.repeats)
+            r = bench_inference(variant, preset, cloud, args.repeats, device=device)
             print(f"| {r['model']} | {r['params']:,} | {r['points']:,} | {r['seeds']} | {r['subsample_s']:.4f} | "
                   f"{r['forward_s']:.3f} | {r['decode_s']:.3f} | {r['total_s']:.3f} | {r['rows']} |", flush=True)
     print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
@@ -138,7 +161,7 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|")
     for preset in args.train_presets:
         for variant in args.models:
-            r = bench_training(variant, args.train_batch, args.train_iters, preset)
+            r = bench_training(variant, args.train_batch, args.train_iters, preset, device=device)
             hours = SHIPPED_TRAINING_SAMPLES / r["samples_per_s"] / 3600
             print(f"| {r['model']} | {r['batch']} | {r['step_s']:.3f} | {r['samples_per_s']:.2f} | {hours:.1f} |",
                   flush=True)
