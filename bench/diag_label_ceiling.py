@@ -28,32 +28,21 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
-from tqdm import tqdm  # noqa: E402
 
-from fgc_sim.bench.ap import (SCORINGS, SPLITS, THRESHOLDS, TOP_K, dataset_label_params, evaluate_ap,  # noqa: E402
-                              label_ceiling_rows, label_scores, mesh_scores, precision_at_k, shard_labels,
+from fgc_sim.bench.ap import (SCORINGS, SPLITS, THRESHOLDS, TOP_K, ap_entry, evaluate_ap,  # noqa: E402
+                              iter_test_views, label_ceiling_rows, label_scores, mesh_scores, precision_at_k,
                               view_observation)
-from fgc_sim.data.generate import read_shard  # noqa: E402
 
 
 def ceiling_ap(data: Path, split: str, views: int | None, metric: str, scoring: str) -> dict[str, float]:
     """AP (percent) of ``label_ceiling_rows`` on a split's first ``views`` views, scored as ``fgc-sim-ap`` would."""
-    params = dataset_label_params(data)
-    shards = sorted((data / split).glob("scene_*.npz"))
-    if not shards:
-        raise SystemExit(f"no shards in {data / split}: generate that split first")
-    jobs = [(s, v) for s in shards for v in range(read_shard(s)["points"].shape[0])][:views]
     score_rows = mesh_scores if scoring == "mesh" else label_scores
-    prec, cache = [], {}
-    for shard_path, v in tqdm(jobs, desc=f"ceiling {split}"):
-        shard = read_shard(shard_path)
-        if shard_path not in cache:
-            cache = {shard_path: shard_labels(shard, params, meshes=scoring == "mesh")}
-        rows = label_ceiling_rows(cache[shard_path], view_observation(shard, v)["points"].astype(np.float64), metric)
-        sc = score_rows(rows, cache[shard_path], metric)
-        prec.append(np.stack([precision_at_k(sc, t) for t in THRESHOLDS]))
-    ap_t = 100 * np.stack(prec).mean(axis=(0, 2))
-    return {"views": len(jobs), "mAP": float(ap_t.mean()), **{f"AP{t:g}": float(a) for t, a in zip(THRESHOLDS, ap_t)}}
+    per_view = []
+    for shard, v, scene in iter_test_views(data, split, views, meshes=scoring == "mesh"):
+        rows = label_ceiling_rows(scene, view_observation(shard, v)["points"].astype(np.float64), metric)
+        sc = score_rows(rows, scene, metric)
+        per_view.append(np.stack([precision_at_k(sc, t) for t in THRESHOLDS]))
+    return ap_entry(per_view)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -26,6 +26,7 @@ docs/protocol.md.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -261,39 +262,47 @@ def shard_labels(shard: dict[str, np.ndarray], params: Any, meshes: bool = False
     return SceneLabels(objs, shard["object_poses"], colls, [a.mesh for a, _ in loaded] if meshes else None)
 
 
+def iter_test_views(root: Path, split: str, max_views: int | None = None, meshes: bool = False,
+                    progress: bool = True) -> Iterator[tuple[dict[str, np.ndarray], int, SceneLabels]]:
+    """``(shard, view index, scene labels)`` for the first ``max_views`` views of a split, labels loaded once per shard."""
+    from tqdm import tqdm
+
+    params = dataset_label_params(root)
+    shards = sorted((Path(root) / split).glob("scene_*.npz"))
+    if not shards:
+        raise FileNotFoundError(f"no shards in {Path(root) / split}: generate that split first")
+    jobs = [(s, v) for s in shards for v in range(read_shard(s)["points"].shape[0])][:max_views]
+    cache: dict[Path, SceneLabels] = {}
+    for s, v in tqdm(jobs, desc=f"AP {split}", disable=not progress):
+        shard = read_shard(s)
+        if s not in cache:
+            cache = {s: shard_labels(shard, params, meshes=meshes)}
+        yield shard, v, cache[s]
+
+
+def ap_entry(per_view: list[np.ndarray]) -> dict[str, Any]:
+    """A split's table entry from each view's (thresholds, k) precision: views, mAP and AP per threshold (percent)."""
+    ap = 100 * np.stack(per_view).mean(axis=(0, 2))
+    return {"views": len(per_view), "mAP": float(ap.mean()), **{f"AP{t:g}": float(a) for t, a in zip(THRESHOLDS, ap)}}
+
+
 def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
                 max_views: int | None = None, progress: bool = True, scoring: str = "lookup") -> dict[str, Any]:
     """AP table entries for ``policy`` on the dataset under ``root``.
 
     ``scoring``: ``"lookup"`` (nearest label cell) or ``"mesh"`` (re-evaluation on the mesh).
     """
-    from tqdm import tqdm
-
     if scoring not in SCORINGS:
         raise ValueError(f"unknown scoring {scoring!r}; expected one of {SCORINGS}")
     score_rows = mesh_scores if scoring == "mesh" else label_scores
-    params = dataset_label_params(root)
     results: dict[str, Any] = {}
     for split in splits:
-        shards = sorted((Path(root) / split).glob("scene_*.npz"))
-        if not shards:
-            raise FileNotFoundError(f"no shards in {Path(root) / split}: generate the test splits first")
         per_view = []
-        jobs = [(s, v) for s in shards for v in range(read_shard(s)["points"].shape[0])]
-        if max_views is not None:
-            jobs = jobs[:max_views]
-        cache: dict[Path, SceneLabels] = {}
-        for s, v in tqdm(jobs, desc=f"AP {split}", disable=not progress):
-            shard = read_shard(s)
-            if s not in cache:
-                cache = {s: shard_labels(shard, params, meshes=scoring == "mesh")}
+        for shard, v, scene in iter_test_views(root, split, max_views, meshes=scoring == "mesh", progress=progress):
             if hasattr(policy, "reset"):
                 policy.reset(None, seed=len(per_view))
             rows = np.asarray(policy.plan(view_observation(shard, v)))[:TOP_K]
-            scores = score_rows(rows, cache[s], metric)
+            scores = score_rows(rows, scene, metric)
             per_view.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
-        prec = np.stack(per_view)  # (views, thresholds, k)
-        ap = 100 * prec.mean(axis=(0, 2))
-        results[split] = {"views": len(per_view), "mAP": float(ap.mean()),
-                          **{f"AP{t:g}": float(a) for t, a in zip(THRESHOLDS, ap)}}
+        results[split] = ap_entry(per_view)
     return results
