@@ -10,9 +10,9 @@ randomly subsampled to the preset's input size (20,000 for ``paper``: all of it;
 against the full voxelised 20,000-point cloud, top 50). Times are medians over
 ``--repeats`` runs after one warm-up. Training: samples/s of forward with labels + loss +
 backward + Adam step per preset (labels prepared once, as a data loader would), and the
-hours that many samples/s needs for the shipped checkpoints' training run (12 epochs of
-120 scenes x 4 views = 5,760 samples), which is why only the ``cpu`` preset is trained
-on this machine.
+hours that many samples/s needs for the shipped ``fgc-hpm``'s training run (steps x batch
+from its ``summary.json``: 12 epochs of 120 scenes x 4 views = 5,760 samples), which is
+why only the ``cpu`` preset is trained on this machine.
 
 ``--device cuda`` runs the forward passes and training steps on the GPU (timed after a
 ``torch.cuda.synchronize``; the decode stays on the CPU, as in ``NetworkPolicy``, whose
@@ -25,6 +25,7 @@ Prints a Markdown table.
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import statistics
 import time
@@ -34,6 +35,7 @@ import torch
 
 from fgc_sim.nets import DecodeConfig, build_model, compute_loss, decode, make_config, prepare_labels
 from fgc_sim.nets.synthetic import box_scene
+from fgc_sim.policies.network import policies_dir
 
 VARIANTS = {
     "fgc": ("fgc", True),
@@ -92,8 +94,10 @@ def bench_inference(variant: str, preset: str, cloud: np.ndarray, repeats: int, 
     }
 
 
-#: Samples the shipped checkpoints were trained on: 12 epochs x 120 scenes x 4 views.
-SHIPPED_TRAINING_SAMPLES = 12 * 120 * 4
+def shipped_training_samples(name: str = "fgc-hpm") -> int:
+    """Samples a shipped checkpoint was trained on (steps x batch, from its ``summary.json``)."""
+    summary = json.loads((policies_dir() / name / "summary.json").read_text())
+    return int(summary["steps"]) * int(summary["train_config"]["batch_size"])
 
 
 def bench_training(variant: str, batch: int, iters: int, preset: str = "cpu", seed: int = 0,
@@ -157,12 +161,13 @@ def main() -> None:
     print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
     if args.no_train:
         return
-    print(f"\n| model (training) | batch | s / step | samples / s | h for {SHIPPED_TRAINING_SAMPLES:,} samples |")
+    samples = shipped_training_samples()
+    print(f"\n| model (training) | batch | s / step | samples / s | h for {samples:,} samples (shipped fgc-hpm) |")
     print("|---|---:|---:|---:|---:|")
     for preset in args.train_presets:
         for variant in args.models:
             r = bench_training(variant, args.train_batch, args.train_iters, preset, device=device)
-            hours = SHIPPED_TRAINING_SAMPLES / r["samples_per_s"] / 3600
+            hours = samples / r["samples_per_s"] / 3600
             print(f"| {r['model']} | {r['batch']} | {r['step_s']:.3f} | {r['samples_per_s']:.2f} | {hours:.1f} |",
                   flush=True)
 

@@ -29,20 +29,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from fgc_sim.bench.ap import (SCORINGS, SPLITS, THRESHOLDS, TOP_K, ap_entry, evaluate_ap,  # noqa: E402
-                              iter_test_views, label_ceiling_rows, label_scores, mesh_scores, precision_at_k,
+from fgc_sim.bench.ap import (SCORINGS, SPLITS, TOP_K, evaluate_ap, label_ceiling_rows, split_ap,  # noqa: E402
                               view_observation)
 
 
 def ceiling_ap(data: Path, split: str, views: int | None, metric: str, scoring: str) -> dict[str, float]:
     """AP (percent) of ``label_ceiling_rows`` on a split's first ``views`` views, scored as ``fgc-sim-ap`` would."""
-    score_rows = mesh_scores if scoring == "mesh" else label_scores
-    per_view = []
-    for shard, v, scene in iter_test_views(data, split, views, meshes=scoring == "mesh"):
-        rows = label_ceiling_rows(scene, view_observation(shard, v)["points"].astype(np.float64), metric)
-        sc = score_rows(rows, scene, metric)
-        per_view.append(np.stack([precision_at_k(sc, t) for t in THRESHOLDS]))
-    return ap_entry(per_view)
+    def rows_for(shard: dict, view: int, scene, _ordinal: int) -> np.ndarray:
+        return label_ceiling_rows(scene, view_observation(shard, view)["points"].astype(np.float64), metric)
+
+    return split_ap(rows_for, data, split, metric, views, scoring=scoring)
 
 
 def main(argv: list[str] | None = None) -> None:

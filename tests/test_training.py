@@ -197,8 +197,8 @@ def test_mesh_rescoring_agrees_with_the_labels_on_their_own_grasps(tiny_data: Pa
 
 def test_label_ceiling_rows_are_the_seen_labels_best_first(tiny_data: Path):
     """The ceiling's rows are feasible label grasps at points the camera sees, NMS-separated, best first."""
-    from fgc_sim.bench.ap import MATCH_RADIUS, dataset_label_params, label_ceiling_rows, label_scores, shard_labels
-    from fgc_sim.bench.ap import view_observation
+    from fgc_sim.bench.ap import (MATCH_RADIUS, dataset_label_params, label_ceiling_rows, label_scores, shard_labels,
+                                  view_observation)
     from fgc_sim.data.generate import read_shard
     from fgc_sim.nets.decode import grasp_nms
     from scipy.spatial import cKDTree

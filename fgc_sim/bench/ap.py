@@ -26,7 +26,7 @@ docs/protocol.md.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -286,23 +286,30 @@ def ap_entry(per_view: list[np.ndarray]) -> dict[str, Any]:
     return {"views": len(per_view), "mAP": float(ap.mean()), **{f"AP{t:g}": float(a) for t, a in zip(THRESHOLDS, ap)}}
 
 
+def split_ap(rows_for: Callable[[dict[str, np.ndarray], int, SceneLabels, int], np.ndarray], root: Path, split: str,
+             metric: str = "hpm", max_views: int | None = None, progress: bool = True,
+             scoring: str = "lookup") -> dict[str, Any]:
+    """One split's table entry for the rows ``rows_for(shard, view, scene labels, view ordinal)`` gives per view."""
+    if scoring not in SCORINGS:
+        raise ValueError(f"unknown scoring {scoring!r}; expected one of {SCORINGS}")
+    score_rows = mesh_scores if scoring == "mesh" else label_scores
+    per_view = []
+    for shard, v, scene in iter_test_views(root, split, max_views, meshes=scoring == "mesh", progress=progress):
+        rows = np.asarray(rows_for(shard, v, scene, len(per_view)))[:TOP_K]
+        scores = score_rows(rows, scene, metric)
+        per_view.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
+    return ap_entry(per_view)
+
+
 def evaluate_ap(policy: Any, root: Path, splits: tuple[str, ...] = SPLITS, metric: str = "hpm",
                 max_views: int | None = None, progress: bool = True, scoring: str = "lookup") -> dict[str, Any]:
     """AP table entries for ``policy`` on the dataset under ``root``.
 
     ``scoring``: ``"lookup"`` (nearest label cell) or ``"mesh"`` (re-evaluation on the mesh).
     """
-    if scoring not in SCORINGS:
-        raise ValueError(f"unknown scoring {scoring!r}; expected one of {SCORINGS}")
-    score_rows = mesh_scores if scoring == "mesh" else label_scores
-    results: dict[str, Any] = {}
-    for split in splits:
-        per_view = []
-        for shard, v, scene in iter_test_views(root, split, max_views, meshes=scoring == "mesh", progress=progress):
-            if hasattr(policy, "reset"):
-                policy.reset(None, seed=len(per_view))
-            rows = np.asarray(policy.plan(view_observation(shard, v)))[:TOP_K]
-            scores = score_rows(rows, scene, metric)
-            per_view.append(np.stack([precision_at_k(scores, t) for t in THRESHOLDS]))
-        results[split] = ap_entry(per_view)
-    return results
+    def plan(shard: dict[str, np.ndarray], view: int, _scene: SceneLabels, ordinal: int) -> np.ndarray:
+        if hasattr(policy, "reset"):
+            policy.reset(None, seed=ordinal)
+        return policy.plan(view_observation(shard, view))
+
+    return {split: split_ap(plan, root, split, metric, max_views, progress, scoring) for split in splits}
