@@ -221,7 +221,27 @@ def test_oracle_says_why_it_proposes_nothing_for_a_ball_wider_than_the_stroke():
 
 
 def test_a_verified_oracle_grasp_succeeds_when_executed():
-    """The oracle tries its best grasps on a copy of the physics state; the winner replays exactly."""
+    """The oracle tries its best grasps on a copy of the physics state, at the nominal pose and
+    under the cell's pose error; the winner, robust to every trial, succeeds when executed."""
     oracle, rows, info = _oracle_attempt(5, seed=3)  # the real banana
-    assert len(rows) and oracle.stats["trials"][-1] == "success"
+    trials = 1 + oracle.robust_trials
+    assert len(rows) and oracle.stats["trials"][-trials:] == ["success"] * trials
     assert info["outcome"] == "success"
+
+
+def test_the_oracle_draws_trial_pose_errors_from_the_cells_model_only_when_it_has_one():
+    from types import SimpleNamespace
+
+    from fgc_sim.policies.oracle import OraclePolicy
+    from fgc_sim.sim.scene_config import load_scene_config, with_overrides
+
+    cfg = load_scene_config("single")
+    assert cfg.uncertainty.pose_translation > 0  # the default cell has an executed-pose error
+    oracle = OraclePolicy(robust_trials=3)
+    oracle.reset(SimpleNamespace(config=cfg), seed=0)
+    errors = oracle._trial_pose_errors()
+    assert errors[0] is None and len(errors) == 4
+    shifts = np.array([np.linalg.norm(e[:3, 3]) for e in errors[1:]])
+    assert np.all((shifts > 0) & (shifts < 10 * cfg.uncertainty.pose_translation * np.sqrt(3)))
+    oracle.reset(SimpleNamespace(config=with_overrides(cfg, uncertainty="none")), seed=0)
+    assert oracle._trial_pose_errors() == [None]  # noise-free: the nominal trial replays exactly

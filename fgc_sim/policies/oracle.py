@@ -25,11 +25,16 @@ Per plan:
    arm links near the table on the robot-only model; the first ``ik_need`` reachable ones
    lead, unreachable ones drop behind every other row;
 5. verification: the best ``verify_top`` distinct rows (centres 5 mm or approaches 15 degrees
-   apart) are tried, one after the other, by the
-   environment's own executor on a copy of the physics state (restored after each
-   trial); the first that succeeds leads the plan. MuJoCo is deterministic, so that grasp
-   then succeeds when executed. Without an environment (``reset()`` not given one) or
-   with ``verify_top=0`` the plan is the scored one.
+   apart) are tried, one after the other, by the environment's own executor on a copy of
+   the physics state (restored after each trial). The executed pose will carry an error
+   that even an oracle cannot know in advance (``[uncertainty]`` pose error): a row that
+   succeeds at its nominal pose is tried again under ``robust_trials`` errors drawn from
+   the environment's own error model (the policy's generator, not the attempt's draw).
+   The first row that succeeds in every trial leads the plan; when none does, the one with
+   the most successful trials does. While no row has succeeded at all, up to ``verify_max``
+   rows are tried. MuJoCo is deterministic, so without a pose error a
+   verified grasp succeeds when executed. Without an environment (``reset()`` not given
+   one) or with ``verify_top=0`` the plan is the scored one.
 
 Two passes. The first keeps margins everywhere (walls of 4 mm and more between the pads,
 contacts 4-21 mm behind the fingertips, fingers 4 mm above the table, objects at most 100 mm
@@ -63,6 +68,7 @@ from fgc_sim.grasp.sampling import sample_surface_even
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about
 from fgc_sim.sim import robot
+from fgc_sim.sim.uncertainty import rigid_error
 
 _HIT, _BLOCKED = 1, 2
 
@@ -126,6 +132,8 @@ class OraclePolicy(BasePolicy):
         ik_top: int = 20,
         ik_need: int = 3,
         verify_top: int = 6,
+        robust_trials: int = 3,
+        verify_max: int = 16,
     ):
         super().__init__(seed)
         self.max_grasps = max_grasps
@@ -145,6 +153,8 @@ class OraclePolicy(BasePolicy):
         self.ik_top = ik_top
         self.ik_need = ik_need
         self.verify_top = verify_top
+        self.robust_trials = robust_trials
+        self.verify_max = max(verify_max, verify_top)
         self.env: Any = None
         self._cache: dict[str, _ObjectCache] = {}
         self._ik_model: mujoco.MjModel | None = None
@@ -218,9 +228,10 @@ class OraclePolicy(BasePolicy):
     # -- verification on a copy of the scene ------------------------------------------------
     def _verify(self, rows: np.ndarray, trials: list[str]) -> tuple[np.ndarray, bool]:
         """Run the best ``verify_top`` rows through the environment's own executor on a copy
-        of the physics state; the first that succeeds goes first. The state is restored
-        after each trial, so the attempt that follows starts exactly where the trial did
-        (MuJoCo is deterministic): a verified grasp is executed as it was tried."""
+        of the physics state, at the nominal pose and then under sampled pose errors (module
+        docstring, step 5); the most robust row goes first. The state is restored after each
+        trial, so the attempt that follows starts exactly where the trials did. True when a
+        row succeeded at least at its nominal pose."""
         world = getattr(self.env, "world", None)
         if not self.verify_top or world is None:
             return rows, True
@@ -231,24 +242,47 @@ class OraclePolicy(BasePolicy):
         mujoco.mj_copyData(saved, scene.model, scene.data)
         callback, executor.frame_callback = executor.frame_callback, None  # no video of the trials
         clutter = not isinstance(self.env, SingleObjectEnv)
+        errors = self._trial_pose_errors()
         tried: list[np.ndarray] = []
+        best, best_count = -1, 0
         try:
             for i in range(len(rows)):
-                if len(tried) >= self.verify_top:
+                # verify_top rows; up to verify_max while none has succeeded even at its nominal pose
+                if len(tried) >= (self.verify_top if best >= 0 else self.verify_max):
                     break
                 if any(_near(rows[i], r) for r in tried):  # a near-copy of a grasp that failed
                     continue
                 tried.append(rows[i])
-                outcome = executor.execute(rows[i], clutter=clutter)
-                mujoco.mj_copyData(scene.data, scene.model, saved)
-                trials.append(outcome.reason.value)
-                if outcome.success:
-                    order = [i] + [j for j in range(len(rows)) if j != i]
-                    return rows[order], True
+                count = 0
+                for error in errors:  # stop at the first failed trial
+                    outcome = executor.execute(rows[i], clutter=clutter, pose_error=error)
+                    mujoco.mj_copyData(scene.data, scene.model, saved)
+                    trials.append(outcome.reason.value)
+                    if not outcome.success:
+                        break
+                    count += 1
+                if count > best_count:
+                    best, best_count = i, count
+                if count == len(errors):
+                    break
         finally:
             mujoco.mj_copyData(scene.data, scene.model, saved)
             executor.frame_callback = callback
-        return rows, False
+        if best < 0:
+            return rows, False
+        order = [best] + [j for j in range(len(rows)) if j != best]
+        return rows[order], True
+
+    def _trial_pose_errors(self) -> list[np.ndarray | None]:
+        """The poses a row is tried at: nominal, then ``robust_trials`` draws of the
+        environment's executed-pose error (none when its ``[uncertainty]`` has no pose error)."""
+        errors: list[np.ndarray | None] = [None]
+        cfg = getattr(getattr(self.env, "config", None), "uncertainty", None)
+        sigma_t = float(getattr(cfg, "pose_translation", 0.0) or 0.0)
+        sigma_r = float(getattr(cfg, "pose_rotation", 0.0) or 0.0)
+        if sigma_t > 0 or sigma_r > 0:
+            errors += [rigid_error(self.rng, sigma_t, sigma_r) for _ in range(self.robust_trials)]
+        return errors
 
     def _plan_pass(self, objs, meshes, dense, owners, info) -> np.ndarray:
         """One planning pass with the margins of ``self._p``; see the module docstring."""
