@@ -206,7 +206,18 @@ def test_network_policy_decode_options_reach_its_decode_config():
 
 
 @pytest.mark.parametrize(
-    "name", ["fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm", "fgc-seed1-hpm", "fgc-seed1-fcm"]
+    "name",
+    [
+        "fgc-hpm",
+        "fgc-fcm",
+        "graspnet-hpm",
+        "graspnet-fcm",
+        "fgc-nodepth-hpm",
+        "fgc-seed1-hpm",
+        "fgc-seed1-fcm",
+        "fgc-seed2-hpm",
+        "fgc-seed2-fcm",
+    ],
 )
 def test_shipped_checkpoints_are_what_their_names_say(name):
     """Each shipped checkpoint loads by name, is the model and label set its name says (all five
@@ -224,4 +235,5 @@ def test_shipped_checkpoints_are_what_their_names_say(name):
     assert cfg.depth_classification == (family == "fgc" and "nodepth" not in name)
     assert cfg.seed_sa1_skip
     train_config = json.loads((folder / "summary.json").read_text())["train_config"]
-    assert train_config["labels"] == labels and train_config["seed"] == (1 if "seed1" in name else 0)
+    seed = int(name.split("seed")[1][0]) if "-seed" in name else 0
+    assert train_config["labels"] == labels and train_config["seed"] == seed

@@ -32,6 +32,7 @@ Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card besid
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -44,9 +45,19 @@ from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 
 #: The shipped checkpoints (``policies/<name>/``): FGC-GraspNet and the GraspNet baseline on
 #: each label set, and the paper's "Ours (no depth)" ablation on HPM labels (for Table 1).
-#: ``fgc-seed1-*``: the ``fgc-*`` recipe again at training seed 1, for the seed spread of
-#: the HPM-vs-FCM comparison (eval/hpm_vs_fcm/seeds.md).
-SHIPPED = ("fgc-hpm", "fgc-fcm", "graspnet-hpm", "graspnet-fcm", "fgc-nodepth-hpm", "fgc-seed1-hpm", "fgc-seed1-fcm")
+#: ``fgc-seed1-*``, ``fgc-seed2-*``: the ``fgc-*`` recipe again at training seeds 1 and 2,
+#: for the seed spread of the HPM-vs-FCM comparison (eval/hpm_vs_fcm/seeds.md).
+SHIPPED = (
+    "fgc-hpm",
+    "fgc-fcm",
+    "graspnet-hpm",
+    "graspnet-fcm",
+    "fgc-nodepth-hpm",
+    "fgc-seed1-hpm",
+    "fgc-seed1-fcm",
+    "fgc-seed2-hpm",
+    "fgc-seed2-fcm",
+)
 
 
 #: The shipped decode (docs/experiments/decode-cells-voxel.md): each
@@ -176,29 +187,23 @@ def shipped_policy(checkpoint: str, /, **kwargs: Any) -> NetworkPolicy:
     return NetworkPolicy(policies_dir() / checkpoint / "model.pt", **{"name": checkpoint, **kwargs})
 
 
-def fgc_hpm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("fgc-hpm", **kwargs)
+def _shipped_factory(checkpoint: str) -> Callable[..., NetworkPolicy]:
+    """The registry's factory for one shipped checkpoint (``policies/<checkpoint>/``)."""
+
+    def factory(**kwargs: Any) -> NetworkPolicy:
+        return shipped_policy(checkpoint, **kwargs)
+
+    factory.__name__ = factory.__qualname__ = checkpoint.replace("-", "_")
+    factory.__doc__ = f"The shipped checkpoint policies/{checkpoint}/ as a NetworkPolicy."
+    return factory
 
 
-def fgc_fcm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("fgc-fcm", **kwargs)
-
-
-def graspnet_hpm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("graspnet-hpm", **kwargs)
-
-
-def graspnet_fcm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("graspnet-fcm", **kwargs)
-
-
-def fgc_nodepth_hpm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("fgc-nodepth-hpm", **kwargs)
-
-
-def fgc_seed1_hpm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("fgc-seed1-hpm", **kwargs)
-
-
-def fgc_seed1_fcm(**kwargs: Any) -> NetworkPolicy:
-    return shipped_policy("fgc-seed1-fcm", **kwargs)
+fgc_hpm = _shipped_factory("fgc-hpm")
+fgc_fcm = _shipped_factory("fgc-fcm")
+graspnet_hpm = _shipped_factory("graspnet-hpm")
+graspnet_fcm = _shipped_factory("graspnet-fcm")
+fgc_nodepth_hpm = _shipped_factory("fgc-nodepth-hpm")
+fgc_seed1_hpm = _shipped_factory("fgc-seed1-hpm")
+fgc_seed1_fcm = _shipped_factory("fgc-seed1-fcm")
+fgc_seed2_hpm = _shipped_factory("fgc-seed2-hpm")
+fgc_seed2_fcm = _shipped_factory("fgc-seed2-fcm")

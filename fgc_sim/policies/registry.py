@@ -29,6 +29,8 @@ BUILTIN: dict[str, str] = {
     "fgc-nodepth-hpm": "fgc_sim.policies.network:fgc_nodepth_hpm",  # "Ours (no depth)" ablation
     "fgc-seed1-hpm": "fgc_sim.policies.network:fgc_seed1_hpm",  # the fgc-* recipe at training seed 1
     "fgc-seed1-fcm": "fgc_sim.policies.network:fgc_seed1_fcm",
+    "fgc-seed2-hpm": "fgc_sim.policies.network:fgc_seed2_hpm",  # ... and at training seed 2
+    "fgc-seed2-fcm": "fgc_sim.policies.network:fgc_seed2_fcm",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
