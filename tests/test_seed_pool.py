@@ -37,8 +37,10 @@ def test_seeds_that_disagree_widen_the_interval_beyond_either_seeds_own():
     assert pooled.ci[0] < 0.0 < pooled.ci[1]
 
 
-def _results(path: Path, rate_a: float, rate_b: float, seed: int) -> str:
+def _results(path: Path, rate_a: float, rate_b: float, seed: int, mkdir: bool = False) -> str:
     rng = np.random.default_rng(seed)
+    if mkdir:
+        path.parent.mkdir(parents=True)
 
     def records(rate: float) -> list[dict]:
         return [
@@ -66,3 +68,15 @@ def test_cli_pools_runs_and_names_a_missing_policy(tmp_path: Path, capsys):
     with pytest.raises(SystemExit) as exc:
         seed_pool.main([f"{r0}:A:C"])
     assert exc.value.code == 2 and "no policy 'C'" in capsys.readouterr().err
+
+
+def test_a_seeds_runs_joined_by_plus_pool_their_attempts_and_narrow_its_interval(tmp_path: Path):
+    r0 = _results(tmp_path / "r0" / "results.json", 0.3, 0.6, 0, mkdir=True)
+    r1 = _results(tmp_path / "r1" / "results.json", 0.3, 0.6, 1, mkdir=True)
+    alone = seed_pool.pool_results([(r0, "A", "B")], n_boot=2000)
+    both = seed_pool.pool_results([(f"{r0}+{r1}", "A", "B")], n_boot=2000)
+    first, second = (seed_pool.pool_results([(r, "A", "B")], n_boot=10).mean_difference for r in (r0, r1))
+    assert both.seeds[0].pairs == 2 * alone.seeds[0].pairs == 80
+    assert both.mean_difference == pytest.approx((first + second) / 2)
+    assert both.seeds[0].seed_label == "A / B (r0 + r1)"
+    assert both.seeds[0].ci[1] - both.seeds[0].ci[0] < alone.seeds[0].ci[1] - alone.seeds[0].ci[0]

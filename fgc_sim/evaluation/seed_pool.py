@@ -19,8 +19,11 @@ that seed (on the same attempts), this module reports
 
 ``pool_results`` reads the ``results.json`` files of ``fgc-sim-eval --compare`` runs, one
 per seed, and pools the named policy pair in each (single objects: success; clutter: each
-attempt's success rate over its rounds). ``python -m fgc_sim.evaluation.seed_pool`` prints
-the Markdown table (see ``--help``).
+attempt's success rate over its rounds). A seed may bring several runs (``a.json+b.json``,
+e.g. the same protocol at other master seeds ``--seed``): their attempts are concatenated,
+each run's attempts kept apart, so more attempts per seed narrow the attempt part of the
+interval. ``python -m fgc_sim.evaluation.seed_pool`` prints the Markdown table (see
+``--help``).
 """
 
 from __future__ import annotations
@@ -160,31 +163,47 @@ def _policy(results: dict[str, Any], label: str, path: str) -> dict[str, Any]:
     raise ValueError(f"{path}: no policy {label!r} (it holds {have})")
 
 
+#: Joins the results.json files of one training seed (``a.json+b.json``).
+RUN_SEPARATOR = "+"
+
+
+def _paired_run(path: str, a: str, b: str, protocol: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """A's and B's outcomes on the attempts of one run, and each attempt's stratum (object or scene)."""
+    results = _read_results(path)
+    pa, pb = _policy(results, a, path), _policy(results, b, path)
+    if protocol not in pa or protocol not in pb:
+        raise ValueError(f"{path}: {a} or {b} has no {protocol} results")
+    ra, rb = pa[protocol]["records"], pb[protocol]["records"]
+    if protocol == "single":
+        xa, xb, keys = pair_records(ra, rb)
+        return xa.astype(float), xb.astype(float), [str(key[0]) for key in keys]
+    va, vb, keys = pair_values(ra, rb, ("scene", "attempt"), "rate")
+    return va, vb, [str(key[0]) for key in keys]
+
+
 def pool_results(runs: Sequence[tuple[str, str, str]], protocol: str = "single", **kwargs: Any) -> PooledDifference:
-    """``runs``: (results.json path, policy A, policy B) per training seed; B minus A pooled."""
+    """``runs``: (results.json path or paths joined by ``+``, policy A, policy B) per training
+    seed; B minus A pooled."""
     diffs, strata, labels, rates = [], [], [], []
-    for path, a, b in runs:
-        results = _read_results(str(path))
-        pa, pb = _policy(results, a, path), _policy(results, b, path)
-        if protocol not in pa or protocol not in pb:
-            raise ValueError(f"{path}: {a} or {b} has no {protocol} results")
-        ra, rb = pa[protocol]["records"], pb[protocol]["records"]
-        if protocol == "single":
-            xa, xb, keys = pair_records(ra, rb)
-            va, vb = xa.astype(float), xb.astype(float)
-        else:
-            va, vb, keys = pair_values(ra, rb, ("scene", "attempt"), "rate")
+    for spec, a, b in runs:
+        paths = str(spec).split(RUN_SEPARATOR)
+        parts = [_paired_run(path, a, b, protocol) for path in paths]
+        va = np.concatenate([part[0] for part in parts])
+        vb = np.concatenate([part[1] for part in parts])
         diffs.append(vb - va)
-        strata.append(np.array([str(key[0]) for key in keys]))
-        labels.append(f"{a} / {b} ({Path(path).parent.name})")
+        # Strata stay the objects (scenes): another run's attempts are more draws of the same ones.
+        strata.append(np.array([st for part in parts for st in part[2]]))
+        runs_label = " + ".join(Path(path).parent.name for path in paths)
+        labels.append(f"{a} / {b} ({runs_label})")
         rates.append((float(va.mean()), float(vb.mean())))
     a0, b0 = runs[0][1], runs[0][2]
     return pool_differences(diffs, strata, labels, a0, b0, protocol, rates, **kwargs)
 
 
-def _has(path: str, a: str, b: str, protocol: str) -> bool:
-    results = _read_results(str(path))
-    return all(protocol in _policy(results, label, path) for label in (a, b))
+def _has(spec: str, a: str, b: str, protocol: str) -> bool:
+    return all(
+        protocol in _policy(_read_results(path), label, path) for path in spec.split(RUN_SEPARATOR) for label in (a, b)
+    )
 
 
 def render(pooled: Sequence[PooledDifference]) -> str:
@@ -228,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
         "runs",
         nargs="+",
         metavar="RESULTS:A:B",
-        help="a results.json and the two policy labels in it, e.g. eval/hpm_vs_fcm/results.json:fgc-fcm:fgc-hpm",
+        help="a results.json (or several joined by '+', the same seed's runs at other --seed) and the two "
+        "policy labels in it, e.g. eval/hpm_vs_fcm/results.json:fgc-fcm:fgc-hpm",
     )
     parser.add_argument("--out", help="also write the Markdown here and the numbers as JSON beside it")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
