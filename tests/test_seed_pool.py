@@ -80,3 +80,5 @@ def test_a_seeds_runs_joined_by_plus_pool_their_attempts_and_narrow_its_interval
     assert both.mean_difference == pytest.approx((first + second) / 2)
     assert both.seeds[0].seed_label == "A / B (r0 + r1)"
     assert both.seeds[0].ci[1] - both.seeds[0].ci[0] < alone.seeds[0].ci[1] - alone.seeds[0].ci[0]
+    with pytest.raises(ValueError, match="no run holds clutter"):
+        seed_pool.pool_results([(f"{r0}+{r1}", "A", "B")], protocol="clutter")

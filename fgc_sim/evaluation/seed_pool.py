@@ -22,8 +22,8 @@ per seed, and pools the named policy pair in each (single objects: success; clut
 attempt's success rate over its rounds). A seed may bring several runs (``a.json+b.json``,
 e.g. the same protocol at other master seeds ``--seed``): their attempts are concatenated,
 each run's attempts kept apart, so more attempts per seed narrow the attempt part of the
-interval. ``python -m fgc_sim.evaluation.seed_pool`` prints the Markdown table (see
-``--help``).
+interval; each run counts for the protocols it holds. ``python -m
+fgc_sim.evaluation.seed_pool`` prints the Markdown table (see ``--help``).
 """
 
 from __future__ import annotations
@@ -186,7 +186,10 @@ def pool_results(runs: Sequence[tuple[str, str, str]], protocol: str = "single",
     seed; B minus A pooled."""
     diffs, strata, labels, rates = [], [], [], []
     for spec, a, b in runs:
-        paths = str(spec).split(RUN_SEPARATOR)
+        # A seed's runs each bring the protocols they ran (e.g. single-only runs beside a full one).
+        paths = [path for path in str(spec).split(RUN_SEPARATOR) if _has(path, a, b, protocol)]
+        if not paths:
+            raise ValueError(f"{spec}: no run holds {protocol} results of both {a} and {b}")
         parts = [_paired_run(path, a, b, protocol) for path in paths]
         va = np.concatenate([part[0] for part in parts])
         vb = np.concatenate([part[1] for part in parts])
@@ -201,9 +204,10 @@ def pool_results(runs: Sequence[tuple[str, str, str]], protocol: str = "single",
 
 
 def _has(spec: str, a: str, b: str, protocol: str) -> bool:
-    return all(
-        protocol in _policy(_read_results(path), label, path) for path in spec.split(RUN_SEPARATOR) for label in (a, b)
-    )
+    """Some run of ``spec`` holds ``protocol`` results of both policies (each run names both)."""
+    paths = spec.split(RUN_SEPARATOR)
+    policies = [(_policy(_read_results(path), a, path), _policy(_read_results(path), b, path)) for path in paths]
+    return any(protocol in pa and protocol in pb for pa, pb in policies)
 
 
 def render(pooled: Sequence[PooledDifference]) -> str:
