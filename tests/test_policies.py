@@ -11,6 +11,7 @@ from fgc_sim import policies
 from fgc_sim.grasp.grasp_row import MAX_WIDTH, ROW_SIZE, SCORE, parse_row
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper
 from fgc_sim.policies.heuristic import AntipodalHeuristicPolicy
+from fgc_sim.policies.network import SHIPPED
 from fgc_sim.policies.oracle import OraclePolicy
 from fgc_sim.policies.random_policy import RandomPolicy
 from fgc_sim.sim import robot
@@ -205,20 +206,7 @@ def test_network_policy_decode_options_reach_its_decode_config():
         policies.load("fgc-hpm", collision_voxel=None)
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        "fgc-hpm",
-        "fgc-fcm",
-        "graspnet-hpm",
-        "graspnet-fcm",
-        "fgc-nodepth-hpm",
-        "fgc-seed1-hpm",
-        "fgc-seed1-fcm",
-        "fgc-seed2-hpm",
-        "fgc-seed2-fcm",
-    ],
-)
+@pytest.mark.parametrize("name", SHIPPED)  # every shipped name, each checked against its own folder
 def test_shipped_checkpoints_are_what_their_names_say(name):
     """Each shipped checkpoint loads by name, is the model and label set its name says (all five
     with the seed SA1 skip, as their cards and docs/networks.md say), and stays small."""
