@@ -1,7 +1,7 @@
 """Can the training pipeline memorise 16 views? Mesh mAP on the training views next to their label ceiling.
 
     python bench/bench_memorisation.py                                  # every variant, 800 steps each
-    python bench/bench_memorisation.py --variants "+ D435 depth noise (shipped)" --steps 3000   # one variant
+    python bench/bench_memorisation.py --variants "+ D435 depth noise" --steps 3000   # one variant
     python bench/bench_memorisation.py --checkpoint runs/x/model.pt     # score an existing run instead
 
 A correctly wired GraspNet-style pipeline fits a handful of training views almost to their
@@ -27,6 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from fgc_sim.data.generate import DatasetConfig, generate_dataset  # noqa: E402
@@ -45,7 +46,8 @@ VARIANTS: dict[str, dict] = {
     "+ soft angle/depth targets": {"rd_targets": "soft"},
     "+ augmentation": {"augment": True},
     "+ slide targets, softmax view loss": {"matching": "slide", "view_loss": "softmax"},
-    "+ D435 depth noise (shipped)": {"depth_noise": True},
+    "+ D435 depth noise": {"depth_noise": True},
+    "+ template-frame crops, wide RD-head (shipped)": {"crop_frame": "template", "wide_head": True},
 }
 
 
@@ -68,8 +70,32 @@ def ceiling(data: Path) -> float:
     return split_ap(rows_for, data, "train", "hpm", None, progress=False, scoring="mesh")["mAP"]
 
 
-def mesh_map(policy, data: Path) -> float:
-    return evaluate_ap(policy, data, splits=("train",), scoring="mesh", progress=False)["train"]["mAP"]
+class _OtherSubsamples:
+    """A policy whose per-view reset seed is shifted: the same views, other input subsamples."""
+
+    def __init__(self, policy, shift: int):
+        self.policy, self.shift = policy, shift
+
+    def reset(self, env, seed: int) -> None:
+        self.policy.reset(env, seed=seed + self.shift)
+
+    def plan(self, observation):
+        return self.policy.plan(observation)
+
+
+def mesh_map(policy, data: Path, draws: int = 1) -> float:
+    """Mesh mAP on the training views, averaged over ``draws`` sets of input subsamples.
+
+    Why several: one draw of a network's 5,000-of-20,000 input points moves the 16-view mAP
+    by about 1.5 points (sd), as much as some of the options compared here.
+    """
+    maps = [
+        evaluate_ap(_OtherSubsamples(policy, 1000 * k), data, splits=("train",), scoring="mesh", progress=False)[
+            "train"
+        ]["mAP"]
+        for k in range(draws)
+    ]
+    return float(np.mean(maps))
 
 
 def fit_checks(run: Path, cfg: TrainConfig) -> dict[str, float]:
@@ -93,6 +119,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=800, help="training steps per variant")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest on a busy 2-core machine)")
     ap.add_argument("--checkpoint", type=Path, nargs="*", default=[], help="score these model.pt files too")
+    ap.add_argument("--draws", type=int, default=3, help="input subsample draws each mAP is averaged over")
     ap.add_argument(
         "--set",
         nargs="*",
@@ -141,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
             "config": asdict(cfg),
         }
         for choice in ("classified", "score"):
-            row[f"mAP_{choice}"] = mesh_map(NetworkPolicy(run / "model.pt", cell_choice=choice), args.data)
+            row[f"mAP_{choice}"] = mesh_map(NetworkPolicy(run / "model.pt", cell_choice=choice), args.data, args.draws)
         row.update(fit_checks(run, cfg))
         rows.append(row)
         print(
@@ -154,8 +181,8 @@ def main(argv: list[str] | None = None) -> None:
         rows.append(
             {
                 "source": str(path),
-                "mAP_classified": mesh_map(NetworkPolicy(path), args.data),
-                "mAP_score": mesh_map(NetworkPolicy(path, cell_choice="score"), args.data),
+                "mAP_classified": mesh_map(NetworkPolicy(path), args.data, args.draws),
+                "mAP_score": mesh_map(NetworkPolicy(path, cell_choice="score"), args.data, args.draws),
             }
         )
     print_table(rows, args.steps)

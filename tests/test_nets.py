@@ -480,6 +480,32 @@ def test_cells_per_seed_adds_each_seeds_best_scored_cells(depth_cls):
         raw_grasps(end, cfg=DecodeConfig(cells_per_seed=0))
 
 
+@pytest.mark.parametrize("cells_per_seed", [None, 3])
+def test_a_rank_score_table_reorders_the_rows_but_keeps_their_cells(cells_per_seed):
+    """``end["rank_score"]`` replaces each row's score by its cell's entry; the cells stay the grasp score's."""
+    end = _fake_end(True)
+    cfg = DecodeConfig(cells_per_seed=cells_per_seed)
+    plain = raw_grasps(end, cfg=cfg)[0]
+    rank = torch.rand(end["grasp_score"].shape, generator=torch.Generator().manual_seed(5))
+    ranked = raw_grasps({**end, "rank_score": rank}, cfg=cfg)[0]
+    assert np.all(np.diff(ranked[:, 0]) <= 0)  # best first, by the new score
+    key = lambda rows: sorted(tuple(np.round(r[1:], 9)) for r in rows)  # noqa: E731 - every column but the score
+    assert key(ranked) == key(plain)  # the same grasps ...
+    scores = end["grasp_score"][0].double().numpy()
+    for r in ranked:  # ... each scored by the rank table at its own cell
+        seed = np.flatnonzero(np.all(np.abs(end["seed_xyz"][0].double().numpy() - r[13:16]) < 1e-6, axis=1))[0]
+        di = int(round(r[3] / 0.01)) - 1
+        ai = [
+            a
+            for a in range(12)
+            if np.allclose(
+                r[4:13].reshape(3, 3), np_vp(end["approach"][0, seed].double().numpy(), a * np.pi / 12), atol=1e-6
+            )
+        ][0]
+        assert r[0] == pytest.approx(float(rank[0, seed, ai, di]), abs=1e-6)
+        assert np.isclose(plain[:, 0], scores[seed, ai, di], atol=1e-6).any()  # a cell the grasp score chose
+
+
 def test_cells_per_seed_keeps_a_seed_whose_classified_grasp_collides():
     """A seed whose classified grasp is too narrow for what it grasps survives through its next-best cell."""
     seed = torch.tensor([[[0.0, 0.0, 0.5]]])

@@ -437,3 +437,26 @@ def test_model_card_dataset_line_writes_boolean_flags_as_flags():
     line = dataset_command({"train_scenes": 240, "real_objects": True}, "data/sim-real")
     assert line == "fgc-sim-dataset --out data/sim-real --workers 2 --train-scenes 240 --real-objects"
     assert dataset_command({"real_objects": False}) == "fgc-sim-dataset --out data/sim --workers 2"
+
+
+def test_wide_head_widens_only_the_cpu_rd_head_and_round_trips_through_a_checkpoint(tmp_path: Path):
+    from fgc_sim.nets.model import build_model
+
+    narrow, wide = TrainConfig(preset="cpu").net_config(), TrainConfig(preset="cpu", wide_head=True).net_config()
+    assert (narrow.crop.nsample, narrow.crop.mlp, narrow.operation_mlp) == (16, (128,), (64, 64))
+    assert (wide.crop.nsample, wide.crop.mlp, wide.operation_mlp) == (32, (128, 128), (128, 128))
+    assert wide.sa == narrow.sa and wide.fp_mlps == narrow.fp_mlps  # the backbone is the preset's
+    torch.manual_seed(0)
+    model = build_model(wide).eval()
+    torch.save(model.checkpoint(), tmp_path / "model.pt")
+    again = load_checkpoint(str(tmp_path / "model.pt")).eval()
+    points = torch.rand(1, wide.num_points, 3) * 0.3 + torch.tensor([0.0, 0.0, 0.4])
+    with torch.no_grad():
+        assert torch.equal(model(points)["grasp_score"], again(points)["grasp_score"])
+    with pytest.raises(ValueError, match="wide_head"):
+        TrainConfig(preset="paper", wide_head=True)
+
+
+def test_score_weight_reaches_the_loss():
+    assert TrainConfig().loss_config().score_weight == 1.0
+    assert TrainConfig(score_weight=7.0).loss_config().score_weight == 7.0

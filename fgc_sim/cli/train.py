@@ -50,6 +50,7 @@ FLAG_HELP: dict[str, str] = {
     "visible_radius": "only label points within this distance (m) of the view's cloud can be matched",
     "rd_targets": "angle/depth classification targets: argmax (one class) or soft (all positive cells)",
     "score_positive_weight": "loss weight of grasp-score targets > 0 (1: the paper)",
+    "score_weight": "loss weight of the grasp-score regression in L_post (1: the paper)",
     "view_loss": "view head loss: mse (regress all 300 view scores) or softmax (rank the views)",
     "rd_seeds": "seeds that train angle/depth/width: graspable (a grasp at the training view) or all",
     "bank": "fixed subsamples per training view (0: a fresh subsample every epoch)",
@@ -57,6 +58,7 @@ FLAG_HELP: dict[str, str] = {
     "depth_noise": "add the evaluation camera's D435 axial depth noise (1-1.5 mm) to each training cloud",
     "bn_recalibration": "re-estimate BatchNorm statistics on this many training batches before saving (0: off)",
     "seed_sa1_skip": "give each seed its own SA1 feature (a skip into FP2) besides the 10 cm SA2 context",
+    "wide_head": "cpu preset: a wider RD-head (32 points per crop, crop and operation MLPs 128-128)",
     "compile": "torch.compile the dense layers (falls back to eager where compiling fails)",
 }
 

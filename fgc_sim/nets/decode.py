@@ -147,12 +147,22 @@ def raw_grasps(
                 width = w_all.reshape(b, s, a * d).gather(2, cell[..., None])[..., 0]
             else:
                 width = w_all.gather(2, dep[..., None])[..., 0]
+        # The score each row is ranked by: the grasp score of its cell, or, where the caller put a
+        # ``rank_score`` table (B, S, A, D) in ``end``, that table's entry for the same cell (the
+        # cells themselves are always chosen by the grasp score).
+        rank = end.get("rank_score")
+        rank = None if rank is None else rank.float().reshape(b, s, a * d)
+        bi, si = torch.arange(b)[:, None], torch.arange(s)[None]
+        if rank is not None:
+            sc = rank[bi, si, ang * d + dep]
         slide = end.get("grasp_offset")  # (B, S, A, D) centre offsets along the closing axis, or None
-        offset = None if slide is None else slide.float()[torch.arange(b)[:, None], torch.arange(s)[None], ang, dep]
+        offset = None if slide is None else slide.float()[bi, si, ang, dep]
         approach, seed_xyz = end["approach"].float(), end["seed_xyz"]
         objectness = end["objectness"].argmax(dim=1)  # (B, S)
         if cfg.cells_per_seed is not None:  # the classified cell, then the k best cells by score
             top_sc, cell = score.reshape(b, s, a * d).topk(min(cfg.cells_per_seed, a * d), dim=2)  # (B, S, k)
+            if rank is not None:
+                top_sc = rank.gather(2, cell)
             top_ang, top_dep = cell // d, cell % d
             if w_all.dim() == 4:  # per-(angle, depth) widths
                 top_w = w_all.reshape(b, s, a * d).gather(2, cell)

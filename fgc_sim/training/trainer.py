@@ -51,6 +51,8 @@ from fgc_sim.training.schedule import StepSchedule, recalibrate_batchnorm
 RD_SEEDS = ("graspable", "all")
 #: Training crop frames (``TrainConfig.crop_frame``).
 CROP_FRAMES = ("label", "template")
+#: ``TrainConfig.wide_head``: the ``cpu`` preset's RD-head widened (``make_config`` overrides).
+WIDE_HEAD: dict = {"crop": {"nsample": 32, "mlp": (128, 128)}, "operation_mlp": (128, 128)}
 
 
 @dataclass
@@ -97,6 +99,11 @@ class TrainConfig:
     rd_targets: str = "argmax"
     #: ``LossConfig.score_positive_weight``: weight of grasp-score targets > 0.
     score_positive_weight: float = 1.0
+    #: ``LossConfig.score_weight``: weight of the grasp-score regression inside L_post (1: the
+    #: paper). Why more: the 48 scores are what the decode picks cells by and ranks rows by,
+    #: and at weight 1 their mean squared error over mostly-zero cells is a hundredth of the
+    #: angle / depth cross-entropies beside it (docs/experiments/memorisation.md).
+    score_weight: float = 1.0
     #: ``LossConfig.view_loss``: "mse" (regress every view score) or "softmax" (rank the views).
     view_loss: str = "mse"
     #: Which seeds train angle / depth / width (``RD_SEEDS``).
@@ -110,6 +117,10 @@ class TrainConfig:
     bn_recalibration: int = 0
     #: ``NetConfig.seed_sa1_skip``: each seed also gets its own SA1 feature.
     seed_sa1_skip: bool = False
+    #: ``cpu`` preset only: the RD-head of ``WIDE_HEAD`` (32 points per crop, crop MLP 128-128,
+    #: operation MLP 128-128) instead of the preset's 16 / 128 / 64-64. Why: on the 16-view
+    #: memorisation set the narrow head is what limits the fit (docs/experiments/memorisation.md).
+    wide_head: bool = False
     #: ``torch.compile`` the dense layers (``GraspNetwork.compile_dense``); eager when compiling fails.
     compile: bool = False
 
@@ -136,10 +147,13 @@ class TrainConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
         if self.bn_recalibration < 0 or self.bank < 0:
             raise ValueError("bank and bn_recalibration count batches / subsamples: >= 0")
+        if self.wide_head and (self.preset != "cpu" or self.model != "fgc"):
+            raise ValueError("wide_head widens the cpu preset's FGC-GraspNet head; the paper preset is already wide")
 
     def net_config(self):
         # "slide" targets place grasps at the seed and train where they slide to: the network
         # needs the centre-offset output for that (NetConfig.centre_offset).
+        wide = dict(WIDE_HEAD) if self.wide_head else {}
         return make_config(
             self.model,
             self.preset,
@@ -147,6 +161,7 @@ class TrainConfig:
             min_height=self.min_height,
             seed_sa1_skip=self.seed_sa1_skip,
             centre_offset=self.matching == "slide",
+            **wide,
         )
 
     def loss_config(self) -> LossConfig:
@@ -160,6 +175,7 @@ class TrainConfig:
             rd_targets=self.rd_targets,
             view_loss=self.view_loss,
             score_positive_weight=self.score_positive_weight,
+            score_weight=self.score_weight,
         )
 
 
