@@ -47,7 +47,7 @@ VARIANTS: dict[str, dict] = {
     "+ augmentation": {"augment": True},
     "+ slide targets, softmax view loss": {"matching": "slide", "view_loss": "softmax"},
     "+ D435 depth noise": {"depth_noise": True},
-    "+ template-frame crops, wide RD-head (shipped)": {"crop_frame": "template", "wide_head": True},
+    "+ template-frame crops, wide RD-head (fgc-wide-*)": {"crop_frame": "template", "wide_head": True},
 }
 
 

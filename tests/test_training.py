@@ -410,7 +410,7 @@ def test_saved_batchnorm_statistics_equal_a_fresh_estimate_on_training_batches(t
 
 @pytest.mark.slow
 def test_memorisation_of_sixteen_training_views(tmp_path: Path):
-    """The shipped training recipe fits the 16-view memorisation set: mesh mAP on those views well above zero.
+    """The newest shipped recipe (fgc-wide-*) fits the 16-view memorisation set: mesh mAP well above zero.
 
     ``bench/bench_memorisation.py`` is the measurement (800 steps: see docs/experiments/memorisation.md);
     this lower bar catches a pipeline that stops learning (broken targets, BatchNorm, augmentation).

@@ -47,6 +47,8 @@ from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 #: each label set, and the paper's "Ours (no depth)" ablation on HPM labels (for Table 1).
 #: ``fgc-seed1-*``, ``fgc-seed2-*``: the ``fgc-*`` recipe again at training seeds 1 and 2,
 #: for the seed spread of the HPM-vs-FCM comparison (eval/hpm_vs_fcm/seeds.md).
+#: ``fgc-wide-*``: the recipe with template-frame training crops and a wider RD-head
+#: (docs/experiments/memorisation.md, "Which head costs the mAP").
 SHIPPED = (
     "fgc-hpm",
     "fgc-fcm",
@@ -57,6 +59,8 @@ SHIPPED = (
     "fgc-seed1-fcm",
     "fgc-seed2-hpm",
     "fgc-seed2-fcm",
+    "fgc-wide-hpm",
+    "fgc-wide-fcm",
 )
 
 
@@ -207,3 +211,5 @@ fgc_seed1_hpm = _shipped_factory("fgc-seed1-hpm")
 fgc_seed1_fcm = _shipped_factory("fgc-seed1-fcm")
 fgc_seed2_hpm = _shipped_factory("fgc-seed2-hpm")
 fgc_seed2_fcm = _shipped_factory("fgc-seed2-fcm")
+fgc_wide_hpm = _shipped_factory("fgc-wide-hpm")
+fgc_wide_fcm = _shipped_factory("fgc-wide-fcm")

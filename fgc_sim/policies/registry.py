@@ -31,6 +31,8 @@ BUILTIN: dict[str, str] = {
     "fgc-seed1-fcm": "fgc_sim.policies.network:fgc_seed1_fcm",
     "fgc-seed2-hpm": "fgc_sim.policies.network:fgc_seed2_hpm",  # ... and at training seed 2
     "fgc-seed2-fcm": "fgc_sim.policies.network:fgc_seed2_fcm",
+    "fgc-wide-hpm": "fgc_sim.policies.network:fgc_wide_hpm",  # template-frame crops, wider RD-head
+    "fgc-wide-fcm": "fgc_sim.policies.network:fgc_wide_fcm",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",

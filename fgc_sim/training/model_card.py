@@ -90,6 +90,7 @@ def render_card(
         f"{', D435 depth noise' if tc.get('depth_noise') else ''} |",
         f"| BatchNorm statistics | {_batchnorm(summary)} |",
         f"| seed features | {_seed_features(tc)} |",
+        f"| training crop frame, RD-head | {_crop_and_head(tc)} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
         f"| loss per epoch | {per_epoch} |",
@@ -120,6 +121,20 @@ def _view_loss(tc: dict[str, Any]) -> str:
     if tc.get("view_loss", "mse") == "softmax":
         return "cross-entropy over the 300 views against the normalised label view scores (`--view-loss softmax`)"
     return f"MSE, targets > 0 weighted {tc.get('view_positive_weight', 1.0):g}x"
+
+
+def _crop_and_head(tc: dict[str, Any]) -> str:
+    frame = (
+        "the camera template frame inference crops in (`--crop-frame template`)"
+        if tc.get("crop_frame") == "template"
+        else "the label's own view frame (GraspNet's)"
+    )
+    head = (
+        "wide: 32 points per crop, crop and operation MLPs 128-128 (`--wide-head`)"
+        if tc.get("wide_head")
+        else "the preset's"
+    )
+    return f"{frame}; {head}"
 
 
 def _seed_features(tc: dict[str, Any]) -> str:
