@@ -100,9 +100,9 @@ class TrainConfig:
     #: ``LossConfig.score_positive_weight``: weight of grasp-score targets > 0.
     score_positive_weight: float = 1.0
     #: ``LossConfig.score_weight``: weight of the grasp-score regression inside L_post (1: the
-    #: paper). Why more: the 48 scores are what the decode picks cells by and ranks rows by,
-    #: and at weight 1 their mean squared error over mostly-zero cells is a hundredth of the
-    #: angle / depth cross-entropies beside it (docs/experiments/memorisation.md).
+    #: paper). The 48 scores are what the decode picks cells by and ranks rows by, and at weight
+    #: 1 their error is a hundredth of the angle / depth cross-entropies beside it; 10 and 30
+    #: were tried and fitted no better (docs/experiments/memorisation.md), so 1 stays.
     score_weight: float = 1.0
     #: ``LossConfig.view_loss``: "mse" (regress every view score) or "softmax" (rank the views).
     view_loss: str = "mse"
