@@ -225,3 +225,14 @@ def test_shipped_checkpoints_are_what_their_names_say(name):
     train_config = json.loads((folder / "summary.json").read_text())["train_config"]
     seed = int(name.split("seed")[1][0]) if "-seed" in name else 0
     assert train_config["labels"] == labels and train_config["seed"] == seed
+
+
+def test_steep_variants_are_the_wide_checkpoints_with_the_reach_prior():
+    """``fgc-wide-*-steep`` load the ``fgc-wide-*`` weights, rank steep grasps first and say so in their name."""
+    from fgc_sim.policies.network import STEEP_PRIOR
+
+    for labels in ("hpm", "fcm"):
+        plain, steep = policies.load(f"fgc-wide-{labels}"), policies.load(f"fgc-wide-{labels}-steep")
+        assert steep.name == f"fgc-wide-{labels}-steep" and plain.prefer_downward is None
+        assert steep.prefer_downward == STEEP_PRIOR and steep.checkpoint == plain.checkpoint
+        assert policies.load(f"fgc-wide-{labels}-steep", prefer_downward=0.5).prefer_downward == 0.5

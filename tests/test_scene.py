@@ -126,3 +126,19 @@ def test_an_object_that_keeps_rolling_away_is_set_down_in_a_stable_pose(monkeypa
     scene.drop_objects(np.random.default_rng(1))
     assert scene.active_objects() == [obj], "set down at rest, the object stays in play"
     _assert_settled_on_table(scene)
+
+
+def test_a_scan_that_comes_to_rest_wedged_in_the_table_is_dropped_again():
+    """The Windex scan's origin lies 28 cm from its far end: at this attempt's seed its first drop
+    started partly inside the table and came to rest 14 mm deep in it; it is dropped again."""
+    import gymnasium as gym
+
+    import fgc_sim  # noqa: F401  (registers the environments)
+
+    env = gym.make("FGCGrasp-Single-v0", disable_env_checker=True)
+    try:
+        env.reset(seed=4039813267, options={"object_id": 104})  # real single set, windex, attempt 1
+        scene = env.unwrapped.scene
+        _assert_settled_on_table(scene)
+    finally:
+        env.close()

@@ -115,6 +115,19 @@ def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path:
     assert np.all(-kept[:, 10] >= threshold)
     with pytest.raises(ValueError, match="min_downward"):
         NetworkPolicy(checkpoint, min_downward=2.0)
+    # prefer_downward drops nothing: the same grasps, the steep ones first, each tier best-scored first
+    prefer = NetworkPolicy(checkpoint, passes=3, views_per_seed=2, prefer_downward=threshold)
+    prefer.decode_config = DecodeConfig(nms=False, collision=False, top_k=None)
+    ranked = prefer.plan(obs)
+    n_steep = len(kept)
+    assert len(ranked) == len(wide)
+    assert np.all(-ranked[:n_steep, 10] >= threshold) and np.all(-ranked[n_steep:, 10] < threshold)
+    np.testing.assert_allclose(ranked[:n_steep], kept)
+    others = wide[down < threshold]
+    np.testing.assert_allclose(ranked[n_steep:, 1:], others[:, 1:])  # the same rows in the same order
+    assert ranked[n_steep:, 0].max() < ranked[:n_steep, 0].min()
+    with pytest.raises(ValueError, match="prefer_downward"):
+        NetworkPolicy(checkpoint, prefer_downward=-1.5)
 
 
 def test_training_samples_follow_the_table_cut(tiny_data: Path):

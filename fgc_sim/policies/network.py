@@ -23,7 +23,10 @@ docs/experiments/ (README.md indexes them).
 ``min_downward`` (off by default) drops candidates whose approach points less steeply down
 in the world than that before the filter: the reach prior the antipodal heuristic applies
 (it keeps approaches with a downward component of at least 0.25), because the arm reaches
-down from beside the table and executes only the best row.
+down from beside the table and executes only the best row. ``prefer_downward`` is the same
+prior without dropping anything: candidates at least that steep are filtered and ranked
+first, the others fill the plan behind them, so a cloud with no steep grasp still gets
+one (docs/experiments/reach-prior.md measures both).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -39,7 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from fgc_sim.grasp.grasp_row import ROTATION, transform_rows
+from fgc_sim.grasp.grasp_row import ROTATION, SCORE, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 
@@ -101,6 +104,7 @@ class NetworkPolicy(BasePolicy):
         recentre: bool = False,
         max_approach_angle: float | None = None,
         min_downward: float | None = None,
+        prefer_downward: float | None = None,
         cells_per_seed: int | None = DEFAULT_CELLS_PER_SEED,
         collision_voxel: float = DEFAULT_COLLISION_VOXEL,
         cell_choice: str = "classified",
@@ -111,11 +115,14 @@ class NetworkPolicy(BasePolicy):
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
         if max_approach_angle is not None and not 0 < max_approach_angle <= 90:
             raise ValueError(f"max_approach_angle must be in (0, 90] degrees, got {max_approach_angle!r}")
-        if min_downward is not None and not -1 <= min_downward <= 1:
-            raise ValueError(f"min_downward is the approach's downward component, in [-1, 1]; got {min_downward!r}")
+        for key, value in (("min_downward", min_downward), ("prefer_downward", prefer_downward)):
+            if value is not None and not -1 <= value <= 1:
+                raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
         # Drop grasps whose unit approach points less than this far down in the world (the arm
         # stands beside the table and reaches down; the antipodal heuristic keeps >= 0.25). Off here.
         self.min_downward = None if min_downward is None else float(min_downward)
+        # Rank grasps at least this steep ahead of the rest (nothing dropped). Off here.
+        self.prefer_downward = None if prefer_downward is None else float(prefer_downward)
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -175,10 +182,20 @@ class NetworkPolicy(BasePolicy):
                 for end in self.model.forward_views(points, self.views_per_seed):
                     candidates.append(raw_grasps(end, cfg.depths, self.decode_config)[0])
         pooled = np.concatenate(candidates)
+        downward = -(pooled[:, ROTATION].reshape(-1, 3, 3)[:, :, 0] @ cam_to_world[:3, :3].T)[:, 2]
         if self.min_downward is not None:
-            approach_world = pooled[:, ROTATION].reshape(-1, 3, 3)[:, :, 0] @ cam_to_world[:3, :3].T
-            pooled = pooled[-approach_world[:, 2] >= self.min_downward]
-        rows = filter_rows(pooled, torch.from_numpy(cloud), self.decode_config)
+            pooled, downward = pooled[downward >= self.min_downward], downward[downward >= self.min_downward]
+        cloud_t = torch.from_numpy(cloud)
+        if self.prefer_downward is None:
+            rows = filter_rows(pooled, cloud_t, self.decode_config)
+        else:
+            steep = downward >= self.prefer_downward
+            rows = filter_rows(pooled[steep], cloud_t, self.decode_config)
+            if self.decode_config.top_k is None or len(rows) < self.decode_config.top_k:
+                rest = filter_rows(pooled[~steep], cloud_t, self.decode_config)
+                if len(rows) and len(rest):  # the rest keep their order, scored below the steep tier
+                    rest[:, SCORE] -= rest[:, SCORE].max() - rows[:, SCORE].min() + 1e-6
+                rows = np.concatenate([rows, rest])[: self.decode_config.top_k]
         if len(rows) == 0:
             return empty_plan()
         return finalize_rows(transform_rows(rows, cam_to_world))
@@ -191,15 +208,24 @@ def shipped_policy(checkpoint: str, /, **kwargs: Any) -> NetworkPolicy:
     return NetworkPolicy(policies_dir() / checkpoint / "model.pt", **{"name": checkpoint, **kwargs})
 
 
-def _shipped_factory(checkpoint: str) -> Callable[..., NetworkPolicy]:
-    """The registry's factory for one shipped checkpoint (``policies/<checkpoint>/``)."""
+def _shipped_factory(checkpoint: str, variant: str = "", **defaults: Any) -> Callable[..., NetworkPolicy]:
+    """The registry's factory for one shipped checkpoint (``policies/<checkpoint>/``); a
+    ``variant`` is the same checkpoint under ``<checkpoint>-<variant>`` with other decode defaults."""
+    name = f"{checkpoint}-{variant}" if variant else checkpoint
 
     def factory(**kwargs: Any) -> NetworkPolicy:
-        return shipped_policy(checkpoint, **kwargs)
+        return shipped_policy(checkpoint, **{"name": name, **defaults, **kwargs})
 
-    factory.__name__ = factory.__qualname__ = checkpoint.replace("-", "_")
-    factory.__doc__ = f"The shipped checkpoint policies/{checkpoint}/ as a NetworkPolicy."
+    factory.__name__ = factory.__qualname__ = name.replace("-", "_")
+    factory.__doc__ = f"The shipped checkpoint policies/{checkpoint}/ as a NetworkPolicy" + (
+        f" with {defaults}." if defaults else "."
+    )
     return factory
+
+
+#: The reach prior of the ``-steep`` variants (docs/experiments/reach-prior.md): grasps within
+#: about 18 degrees of vertical (downward component >= 0.95) lead the plan, the others follow.
+STEEP_PRIOR = 0.95
 
 
 fgc_hpm = _shipped_factory("fgc-hpm")
@@ -213,3 +239,5 @@ fgc_seed2_hpm = _shipped_factory("fgc-seed2-hpm")
 fgc_seed2_fcm = _shipped_factory("fgc-seed2-fcm")
 fgc_wide_hpm = _shipped_factory("fgc-wide-hpm")
 fgc_wide_fcm = _shipped_factory("fgc-wide-fcm")
+fgc_wide_hpm_steep = _shipped_factory("fgc-wide-hpm", "steep", prefer_downward=STEEP_PRIOR)
+fgc_wide_fcm_steep = _shipped_factory("fgc-wide-fcm", "steep", prefer_downward=STEEP_PRIOR)

@@ -32,7 +32,8 @@ Per plan:
    the environment's own error model (the policy's generator, not the attempt's draw).
    The first row that succeeds in every trial leads the plan; when none does, the one with
    the most successful trials does. While no row has succeeded at all, up to ``verify_max``
-   rows are tried. MuJoCo is deterministic, so without a pose error a
+   rows are tried; a row the executor's pre-check finds unreachable at its nominal pose is
+   skipped without a trial. MuJoCo is deterministic, so without a pose error a
    verified grasp succeeds when executed. Without an environment (``reset()`` not given
    one) or with ``verify_top=0`` the plan is the scored one.
 
@@ -41,7 +42,8 @@ contacts 4-21 mm behind the fingertips, fingers 4 mm above the table, objects at
 across the closing line). Only if it finds no reachable grasp, a relaxed second pass tries
 what a tight grasp still holds: thin walls and rims down to 0.8 mm (cups, plates, shell
 scans), contacts 2.5 mm behind the tips with the tips 1.5 mm above the table (flat tools),
-spans up to 102 mm, and grasp points spread over the whole surface by area. The second pass
+spans up to 102 mm, contacts that need up to the pads' nominal friction (0.6 instead of 0.4),
+and grasp points spread over the whole surface by area. The second pass
 also runs when none of the first pass's grasps survives verification. Where neither
 pass has a grasp, ``no_grasp_reason`` says which check stopped every candidate, and the
 protocol runner records it as the attempt's ``detail``. So the oracle is a ceiling for
@@ -89,11 +91,15 @@ class _Pass:
     table_clearance: float  # fingers and housing at least this far above the table (m)
     side_margin: float  # object span at most the stroke less twice this (m)
     dense_sampling: bool = False  # grasp points by surface area (up to max_samples_per_object)
+    mu_floor: float = 0.0  # friction the pass accepts at least, whatever the policy's mu_max
 
 
 #: The second pass: 0.8 mm walls, contacts 2.5 mm behind the tips with the tips 1.5 mm above
-#: the table, objects up to the stroke less 8 mm (the first pass: less 10 mm).
-RELAXED = _Pass(0.0008, (0.0025, 0.004, 0.009, 0.015), 0.0015, 0.004, dense_sampling=True)
+#: the table, objects up to the stroke less 8 mm (the first pass: less 10 mm), and contacts
+#: that need up to the pads' nominal friction (0.6, envs/world.toml; attempts draw 0.45-0.75):
+#: scanned flat tools touch the pads on edges whose normals lean, and the physics
+#: verification, not the friction estimate, decides which of those hold.
+RELAXED = _Pass(0.0008, (0.0025, 0.004, 0.009, 0.015), 0.0015, 0.004, dense_sampling=True, mu_floor=0.6)
 #: Approaches must point at least this much downwards (-z component).
 MIN_DOWN = 0.25
 #: Arm links (elbow, forearm, wrist) must stay this high above the table at pre-grasp and grasp.
@@ -161,6 +167,11 @@ class OraclePolicy(BasePolicy):
         self.stats: dict[str, Any] = {}  # counts, and the verification trials (a list)
         #: Why the last ``plan`` proposed nothing ("" when it proposed grasps); the runner records it.
         self.no_grasp_reason = ""
+
+    @property
+    def _mu_max(self) -> float:
+        """The friction coefficient the current pass accepts."""
+        return max(self.mu_max, self._p.mu_floor)
 
     def reset(self, env: Any = None, seed: int | None = None) -> None:
         super().reset(env, seed)
@@ -252,6 +263,9 @@ class OraclePolicy(BasePolicy):
                     break
                 if any(_near(rows[i], r) for r in tried):  # a near-copy of a grasp that failed
                     continue
+                if executor.precheck(rows[i]):  # unreachable at its nominal pose: no physics trial
+                    trials.append("unreachable (pre-check)")
+                    continue
                 tried.append(rows[i])
                 count = 0
                 for error in errors:  # stop at the first failed trial
@@ -294,7 +308,7 @@ class OraclePolicy(BasePolicy):
         cands = [c for c in per_object if c is not None]
         if not cands:
             return self._nothing(
-                f"no antipodal contact pair (friction coefficient <= {self.mu_max}) narrower than the "
+                f"no antipodal contact pair (friction coefficient <= {self._mu_max}) narrower than the "
                 f"{RG2.max_width * 1000:.0f} mm stroke on a horizontal-enough closing line"
             )
         c = {key: np.concatenate([d[key] for d in cands]) for key in cands[0]}
@@ -410,7 +424,7 @@ class OraclePolicy(BasePolicy):
         pts = np.stack([p, q], axis=1)
         nrms = np.stack([nrm, fn], axis=1)
         ang = friction_angles(pts, nrms).max(axis=-1)
-        ok &= ang <= np.arctan(self.mu_max)
+        ok &= ang <= np.arctan(self._mu_max)
         if not ok.any():
             return None
         p, q = p[ok], q[ok]
@@ -501,14 +515,14 @@ class OraclePolicy(BasePolicy):
             cover += near.sum(axis=1) / max(1, is_pad.sum()) / 2
         ang = friction_angles(pts, nrm)
         mu = np.tan(np.clip(np.nanmax(np.where(np.isnan(ang), np.pi / 2, ang), axis=1), 0, np.pi / 2 - 1e-6))
-        ok &= mu <= self.mu_max
+        ok &= mu <= self._mu_max
         diag = {
             "n_blocked": blocked,
             "n_foreign": foreign,
             "n_no_pad": ~has_pad,
             "n_plate_first": has_pad & ~pad_first,
             "n_too_wide": has_pad & ~fits,
-            "n_mu": has_pad & (mu > self.mu_max),
+            "n_mu": has_pad & (mu > self._mu_max),
         }
         width = np.clip(np.where(ok, width, g.max_width), 0.0, g.max_width)
         return {"ok": ok, "width": width, "shift": shift, "mu": mu, "cover": cover, "contacts": pts, **diag}
@@ -520,7 +534,7 @@ class OraclePolicy(BasePolicy):
         line /= np.linalg.norm(line, axis=1, keepdims=True)
         com_dist = np.linalg.norm(np.cross(coms - p[:, 0], line), axis=1)
         s_com = 1.0 - np.clip(com_dist / 0.06, 0, 1)
-        s_mu = 1.0 - np.clip(res["mu"] / self.mu_max, 0, 1)
+        s_mu = 1.0 - np.clip(res["mu"] / self._mu_max, 0, 1)
         s_wide = 1.0 - np.clip((res["width"] - 0.08) / 0.03, 0, 1)  # room to open beyond the width
         return 0.35 * vert + 0.25 * s_com + 0.15 * s_mu + 0.15 * res["cover"] + 0.10 * s_wide
 

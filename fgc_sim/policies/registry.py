@@ -33,6 +33,9 @@ BUILTIN: dict[str, str] = {
     "fgc-seed2-fcm": "fgc_sim.policies.network:fgc_seed2_fcm",
     "fgc-wide-hpm": "fgc_sim.policies.network:fgc_wide_hpm",  # template-frame crops, wider RD-head
     "fgc-wide-fcm": "fgc_sim.policies.network:fgc_wide_fcm",
+    # the fgc-wide-* checkpoints with the steep-first reach prior in the decode (prefer_downward=0.95)
+    "fgc-wide-hpm-steep": "fgc_sim.policies.network:fgc_wide_hpm_steep",
+    "fgc-wide-fcm-steep": "fgc_sim.policies.network:fgc_wide_fcm_steep",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",

@@ -34,6 +34,11 @@ TABLE_FRICTION = (0.8, 0.02, 0.001)
 SETTLE_SPIN = 0.05
 #: Where removed objects are parked: far below the table, out of every camera's view.
 PARKING_Z = -5.0
+#: Deepest contact an object may rest in after a drop (m); deeper, it is dropped again. A
+#: scan whose origin lies far from its centre can spawn partly inside the table and come to
+#: rest wedged in it (the Windex bottle once rested 14 mm deep); resting contacts sink well
+#: under a millimetre.
+MAX_REST_PENETRATION = 0.005
 
 #: Stable resting poses per asset key (trimesh's quasi-static estimate; a fraction of a second per mesh).
 _REST_POSES: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -212,7 +217,8 @@ class Scene:
         """Drop objects from random poses over the workspace and simulate until they rest.
 
         Spawn heights are staggered so objects never start interpenetrating; an object that
-        comes to rest outside the workspace (rolled away) is dropped again, up to
+        comes to rest outside the workspace (rolled away) or wedged in the table (deeper than
+        ``MAX_REST_PENETRATION``) is dropped again, up to
         ``max_redrops`` times, drawing from the same generator so the result stays seeded.
         One that still rolls away (a cup on its side rolls in circles off the table) is then
         set down in one of its stable resting poses (:func:`stable_rest_poses`, by their
@@ -254,7 +260,12 @@ class Scene:
         """At rest on the table inside the workspace, clear of the robot (the drop's acceptance test)."""
         ws = self.config.workspace
         pos = self.data.xpos[obj.body_id]
-        return ws.contains_xy(pos, margin=0.05) and pos[2] >= -0.01 and not self.touches_robot(obj)
+        return (
+            ws.contains_xy(pos, margin=0.05)
+            and pos[2] >= -0.01
+            and not self.touches_robot(obj)
+            and self.max_penetration([obj]) <= MAX_REST_PENETRATION
+        )
 
     def _set_down_at_rest(self, obj: SceneObject, rng: np.random.Generator, margin: float) -> None:
         """Place ``obj`` 3 mm above the table in a random stable resting pose and yaw."""
@@ -289,9 +300,10 @@ class Scene:
         return self.data.time - t0
 
     # -- queries -------------------------------------------------------------------------
-    def max_penetration(self) -> float:
-        """Deepest contact penetration (m) involving any object geom; 0 if none."""
-        obj_geoms = set(np.concatenate([o.geom_ids for o in self.objects]).tolist()) if self.objects else set()
+    def max_penetration(self, objects: Sequence[SceneObject] | None = None) -> float:
+        """Deepest contact penetration (m) involving a geom of ``objects`` (default: all); 0 if none."""
+        objects = self.objects if objects is None else objects
+        obj_geoms = set(np.concatenate([o.geom_ids for o in objects]).tolist()) if objects else set()
         depth = 0.0
         for i in range(self.data.ncon):
             c = self.data.contact[i]
