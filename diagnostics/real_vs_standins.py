@@ -7,6 +7,9 @@ the attempts behind each. ``fgc-sim-eval --merge`` cannot do this: it only merge
 one protocol setting, and these two differ in their objects by design.
 
     python diagnostics/real_vs_standins.py --real eval/real/baselines --standins eval/real/standins-baselines
+
+``--exclude ID ...`` recomputes the real single-object cells without those objects (from the
+attempt records), for the rate over the objects a 0-110 mm parallel gripper can hold at all.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from fgc_sim.evaluation.stats import wilson_interval
 
 
 def _cell(entry: dict[str, Any] | None, unit: str) -> str:
@@ -27,7 +32,16 @@ def _cell(entry: dict[str, Any] | None, unit: str) -> str:
     return f"{100 * a['rate']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] ({n} {unit})"
 
 
-def _runs(folders: list[str]) -> dict[str, dict[str, Any]]:
+def _without(aggregate_single: dict[str, Any], records: list[dict[str, Any]], exclude: set[int]) -> dict[str, Any]:
+    """The single-object aggregate recomputed from the attempt records without the ``exclude`` ids."""
+    kept = [r for r in records if r["object_id"] not in exclude]
+    wins = sum(bool(r["success"]) for r in kept)
+    n = len(kept)
+    rate = wins / n if n else 0.0
+    return {**aggregate_single, "all": {"attempts": n, "rate": rate, "ci95": wilson_interval(wins, n)}}
+
+
+def _runs(folders: list[str], exclude: set[int] = frozenset()) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for folder in folders:
         path = Path(folder) / "results.json"
@@ -39,6 +53,8 @@ def _runs(folders: list[str]) -> dict[str, dict[str, Any]]:
             for protocol in ("single", "clutter"):
                 if protocol in p:
                     out[p["label"]][protocol] = p[protocol]["aggregate"]
+            if exclude and "single" in p:
+                out[p["label"]]["single"] = _without(p["single"]["aggregate"], p["single"]["records"], exclude)
     return out
 
 
@@ -72,9 +88,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--real", nargs="+", required=True, metavar="DIR", help="fgc-sim-eval folders, real benchmark")
     ap.add_argument("--standins", nargs="+", default=[], metavar="DIR", help="fgc-sim-eval folders, stand-ins")
+    ap.add_argument(
+        "--exclude",
+        nargs="+",
+        type=int,
+        default=[],
+        metavar="ID",
+        help="object ids left out of the real single-object cells (objects no 0-110 mm gripper holds from rest)",
+    )
     args = ap.parse_args(argv)
     try:
-        real, standins = _runs(args.real), _runs(args.standins)
+        real, standins = _runs(args.real, set(args.exclude)), _runs(args.standins)
     except (FileNotFoundError, KeyError, json.JSONDecodeError) as exc:
         print(f"real_vs_standins: {exc}", file=sys.stderr)
         return 2

@@ -196,7 +196,7 @@ def test_dataset_option_adds_real_objects_to_the_splits():
 
 
 # -- the oracle as a ceiling on real shapes ----------------------------------------------------
-def _oracle_attempt(object_id: int, seed: int = 0):
+def _oracle_attempt(object_id: int, seed: int = 0, policy_seed: int | None = None):
     import gymnasium as gym
 
     import fgc_sim  # noqa: F401  (registers the environments)
@@ -206,7 +206,7 @@ def _oracle_attempt(object_id: int, seed: int = 0):
     try:
         obs, _ = env.reset(seed=seed, options={"object_id": object_id})
         oracle = registry.load("oracle")
-        oracle.reset(env.unwrapped, seed=seed)
+        oracle.reset(env.unwrapped, seed=seed if policy_seed is None else policy_seed)
         rows = oracle.plan(obs)
         info = env.step(rows[0])[4] if len(rows) else None
         return oracle, rows, info
@@ -218,6 +218,15 @@ def test_oracle_says_why_it_proposes_nothing_for_a_ball_wider_than_the_stroke():
     oracle, rows, _ = _oracle_attempt(113)  # mini soccer ball, 128 mm across
     assert len(rows) == 0
     assert "stroke" in oracle.no_grasp_reason
+
+
+def test_the_relaxed_pass_holds_a_knife_whose_edge_contacts_need_more_than_the_first_pass_friction():
+    """Real single set, knife, attempt 1: every first-pass candidate needs friction above 0.4 at
+    the pads (the scan's edges lean); the relaxed pass accepts up to the pads' nominal 0.6 and
+    the physics verification picks one that holds."""
+    oracle, rows, info = _oracle_attempt(18, seed=1927634446, policy_seed=2885634942)
+    assert oracle.stats["pass"] == 2 and info is not None and info["outcome"] == "success"
+    assert oracle.no_grasp_reason == ""  # it proposed grasps: pass 1's reason is gone
 
 
 def test_a_verified_oracle_grasp_succeeds_when_executed():
@@ -245,3 +254,27 @@ def test_the_oracle_draws_trial_pose_errors_from_the_cells_model_only_when_it_ha
     assert np.all((shifts > 0) & (shifts < 10 * cfg.uncertainty.pose_translation * np.sqrt(3)))
     oracle.reset(SimpleNamespace(config=with_overrides(cfg, uncertainty="none")), seed=0)
     assert oracle._trial_pose_errors() == [None]  # noise-free: the nominal trial replays exactly
+
+
+def test_real_vs_standins_leaves_excluded_objects_out_of_the_single_cell(tmp_path: Path, capsys):
+    """``--exclude`` recomputes the real single-object rate from the records without those ids."""
+    import importlib.util
+
+    script = Path(__file__).resolve().parents[1] / "diagnostics" / "real_vs_standins.py"
+    spec = importlib.util.spec_from_file_location("real_vs_standins", script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    records = [{"object_id": 113, "success": False}] * 3 + [{"object_id": 5, "success": s} for s in (1, 1, 0, 1)]
+    aggregate = {"all": {"attempts": 7, "rate": 3 / 7, "ci95": [0.1, 0.8]}}
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "results.json").write_text(
+        json.dumps({"policies": [{"label": "oracle", "single": {"aggregate": aggregate, "records": records}}]})
+    )
+    assert module.main(["--real", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "42.9% [" in out and "(7 attempts)" in out
+    assert module.main(["--real", str(run), "--exclude", "113"]) == 0
+    out = capsys.readouterr().out
+    assert "75.0% [" in out and "(4 attempts)" in out

@@ -228,6 +228,7 @@ class OraclePolicy(BasePolicy):
                 rows, verified = self._verify(rows, trials)
                 if verified:
                     self.stats.update({"pass": k + 1, "trials": trials})
+                    self.no_grasp_reason = ""  # an earlier pass's reason no longer holds
                     return rows
             if len(rows) and not len(best):
                 best = rows  # grasps, none verified: kept unless a later pass does better
