@@ -276,6 +276,9 @@ def test_model_card_records_the_training_scheme(trained: Path, tiny_data: Path, 
     ap = {"test_seen": {"mAP": 12.345, "AP0.3": 1.0, "AP0.7": 0.5, "views": 4}}
     card = (ship(trained, tmp_path / "fgc-hpm", "fgc-hpm", [], tiny_data, ap={"mesh": ap}) / "README.md").read_text()
     assert "| AP test_seen (HPM ground truth, mesh) | mAP 12.35, AP0.3 1.00, AP0.7 0.50 (4 views) |" in card
+    assert "decode variant" not in card  # fgc-hpm has none; fgc-wide-hpm has its -steep variant
+    card = (ship(trained, tmp_path / "wide", "fgc-wide-hpm", [], tiny_data) / "README.md").read_text()
+    assert "Registered decode variant `fgc-wide-hpm-steep`: these weights with `prefer_downward=0.95`" in card
 
 
 def test_match_radius_must_be_a_positive_distance():

@@ -227,6 +227,17 @@ def _shipped_factory(checkpoint: str, variant: str = "", **defaults: Any) -> Cal
 #: about 18 degrees of vertical (downward component >= 0.95) lead the plan, the others follow.
 STEEP_PRIOR = 0.95
 
+#: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
+DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
+    f"{base}-steep": (
+        base,
+        {"prefer_downward": STEEP_PRIOR},
+        "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
+        "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
+    )
+    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+}
+
 
 fgc_hpm = _shipped_factory("fgc-hpm")
 fgc_fcm = _shipped_factory("fgc-fcm")
@@ -239,5 +250,5 @@ fgc_seed2_hpm = _shipped_factory("fgc-seed2-hpm")
 fgc_seed2_fcm = _shipped_factory("fgc-seed2-fcm")
 fgc_wide_hpm = _shipped_factory("fgc-wide-hpm")
 fgc_wide_fcm = _shipped_factory("fgc-wide-fcm")
-fgc_wide_hpm_steep = _shipped_factory("fgc-wide-hpm", "steep", prefer_downward=STEEP_PRIOR)
-fgc_wide_fcm_steep = _shipped_factory("fgc-wide-fcm", "steep", prefer_downward=STEEP_PRIOR)
+fgc_wide_hpm_steep = _shipped_factory("fgc-wide-hpm", "steep", **DECODE_VARIANTS["fgc-wide-hpm-steep"][1])
+fgc_wide_fcm_steep = _shipped_factory("fgc-wide-fcm", "steep", **DECODE_VARIANTS["fgc-wide-fcm-steep"][1])

@@ -103,7 +103,7 @@ def render_card(
                 f"| AP {split} (HPM ground truth, {scoring}) | mAP {r['mAP']:.2f}, AP0.3 {r['AP0.3']:.2f}, "
                 f"AP0.7 {r['AP0.7']:.2f} ({r['views']} views) |"
             )
-    from fgc_sim.policies.network import DEFAULT_CELLS_PER_SEED, DEFAULT_COLLISION_VOXEL
+    from fgc_sim.policies.network import DECODE_VARIANTS, DEFAULT_CELLS_PER_SEED, DEFAULT_COLLISION_VOXEL
 
     lines += [
         "",
@@ -111,6 +111,13 @@ def render_card(
         f"best-scored (angle, depth) cells besides its classified one and checks collisions on a "
         f'{1000 * DEFAULT_COLLISION_VOXEL:g} mm voxel grid (docs/networks.md, "The shipped checkpoints").',
         "",
+    ]
+    for variant, (base, defaults, why, measured) in DECODE_VARIANTS.items():
+        if base == name:
+            with_args = ", ".join(f"`{k}={v}`" for k, v in defaults.items())
+            text = f"Registered decode variant `{variant}`: these weights with {with_args}: {why}"
+            lines += [f"{text}; measured in {measured}.", ""]
+    lines += [
         "Loss curves: `loss.png`. Success rates of this policy: `eval/` tables.",
         "",
     ]
