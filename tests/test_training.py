@@ -126,6 +126,8 @@ def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path:
     others = wide[down < threshold]
     np.testing.assert_allclose(ranked[n_steep:, 1:], others[:, 1:])  # the same rows in the same order
     assert ranked[n_steep:, 0].max() < ranked[:n_steep, 0].min()
+    shift = ranked[n_steep:, 0] - others[:, 0]  # one constant, and never upwards
+    assert np.ptp(shift) < 1e-9 and shift[0] <= 0
     with pytest.raises(ValueError, match="prefer_downward"):
         NetworkPolicy(checkpoint, prefer_downward=-1.5)
 

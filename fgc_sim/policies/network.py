@@ -193,8 +193,9 @@ class NetworkPolicy(BasePolicy):
             rows = filter_rows(pooled[steep], cloud_t, self.decode_config)
             if self.decode_config.top_k is None or len(rows) < self.decode_config.top_k:
                 rest = filter_rows(pooled[~steep], cloud_t, self.decode_config)
-                if len(rows) and len(rest):  # the rest keep their order, scored below the steep tier
-                    rest[:, SCORE] -= rest[:, SCORE].max() - rows[:, SCORE].min() + 1e-6
+                overlap = rest[:, SCORE].max() - rows[:, SCORE].min() if len(rows) and len(rest) else -1.0
+                if overlap >= 0:  # the rest keep their order, scored below the steep tier's lowest
+                    rest[:, SCORE] -= overlap + 1e-6
                 rows = np.concatenate([rows, rest])[: self.decode_config.top_k]
         if len(rows) == 0:
             return empty_plan()
