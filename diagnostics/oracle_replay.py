@@ -39,19 +39,6 @@ def _attempts(folder: str, wanted: list[str]) -> list[dict[str, Any]]:
     return records
 
 
-def _settings(pairs: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep:
-            raise ValueError(f"--set {pair!r}: expected KEY=VALUE")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", help="an fgc-sim-eval folder with an oracle single-object run")
@@ -59,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="OraclePolicy argument")
     args = ap.parse_args(argv)
     try:
-        records, settings = _attempts(args.run, args.attempts), _settings(args.set)
+        from fgc_sim.cli.validate_labels import parse_assignments
+
+        records, settings = _attempts(args.run, args.attempts), parse_assignments(args.set, "--set")
         import gymnasium as gym
 
         import fgc_sim  # noqa: F401  (registers the environments)
