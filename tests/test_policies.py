@@ -236,3 +236,5 @@ def test_steep_variants_are_the_wide_checkpoints_with_the_reach_prior():
         assert steep.name == f"fgc-wide-{labels}-steep" and plain.prefer_downward is None
         assert steep.prefer_downward == STEEP_PRIOR and steep.checkpoint == plain.checkpoint
         assert policies.load(f"fgc-wide-{labels}-steep", prefer_downward=0.5).prefer_downward == 0.5
+    with pytest.raises(ValueError, match="prefer_downward"):
+        policies.load("fgc-wide-hpm-steep", prefer_downward="steep")  # not a number: a clear error, not a TypeError

@@ -116,7 +116,7 @@ class NetworkPolicy(BasePolicy):
         if max_approach_angle is not None and not 0 < max_approach_angle <= 90:
             raise ValueError(f"max_approach_angle must be in (0, 90] degrees, got {max_approach_angle!r}")
         for key, value in (("min_downward", min_downward), ("prefer_downward", prefer_downward)):
-            if value is not None and not -1 <= value <= 1:
+            if value is not None and (not isinstance(value, (int, float)) or not -1 <= value <= 1):
                 raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
         # Drop grasps whose unit approach points less than this far down in the world (the arm
         # stands beside the table and reaches down; the antipodal heuristic keeps >= 0.25). Off here.
