@@ -681,6 +681,36 @@ def test_recentre_slides_grasps_to_the_middle_of_the_cloud_between_the_fingers()
     np.testing.assert_allclose(kept[0, 13:16], 0.0, atol=1e-6)
 
 
+def test_deepen_pushes_fingertips_down_to_the_table_and_no_further():
+    from fgc_sim.grasp.grasp_row import make_rows
+    from fgc_sim.nets.decode import deepen_rows
+
+    # A 2 cm wide, 5 cm tall block standing on a table (z = -0.05), top face at z = 0; a
+    # top-down grasp on the top face at depth 0.01 and one far above nothing at depth 0.02.
+    rot = np_vp(np.array([0.0, 0.0, -1.0]), 0.0)
+    g = np.mgrid[-0.01:0.0101:0.0025, -0.01:0.0101:0.0025, -0.05:0.0001:0.0025].reshape(3, -1).T
+    table = np.mgrid[-0.1:0.1001:0.004, -0.1:0.1001:0.004].reshape(2, -1).T
+    cloud = np.concatenate([g, np.column_stack([table, np.full(len(table), -0.05)])])
+    centres = np.array([[0, 0, 0.0], [0.5, 0.5, 0.5]])
+    rows = make_rows(rot[None].repeat(2, 0), centres, np.full(2, 0.05), np.array([0.01, 0.02]), np.ones(2))
+    cfg = DecodeConfig(voxel_size=0.0, deepen=0.04)
+    out = deepen_rows(rows, cloud, cfg)
+    assert out[0, 3] == pytest.approx(0.04) and out[1, 3] == pytest.approx(0.04)  # room for both
+    np.testing.assert_array_equal(np.delete(out, 3, axis=1), np.delete(rows, 3, axis=1))
+    assert rows[0, 3] == pytest.approx(0.01)  # input untouched
+    # The table 3 cm below the top face: the fingertips stop within it (2.5 cm, the deepest free step).
+    low = cloud.copy()
+    low[len(g) :, 2] = -0.03
+    shallow = deepen_rows(rows[:1], np.concatenate([g[g[:, 2] >= -0.03], low[len(g) :]]), cfg)
+    assert shallow[0, 3] == pytest.approx(0.025)
+    # Off by default; filter_rows applies it to the kept rows when asked.
+    assert DecodeConfig().deepen is None
+    kept = filter_rows(rows[:1], cloud, DecodeConfig(voxel_size=0.0, deepen=0.03, nms=False))
+    assert kept[0, 3] == pytest.approx(0.03)
+    with pytest.raises(ValueError, match="deepen"):
+        DecodeConfig(deepen=0.5)
+
+
 def test_approach_angle_is_measured_from_the_cloud_normal_and_filters_when_asked():
     from fgc_sim.grasp.grasp_row import make_rows
     from fgc_sim.nets.decode import approach_angles

@@ -238,3 +238,18 @@ def test_steep_variants_are_the_wide_checkpoints_with_the_reach_prior():
         assert policies.load(f"fgc-wide-{labels}-steep", prefer_downward=0.5).prefer_downward == 0.5
     with pytest.raises(ValueError, match="prefer_downward"):
         policies.load("fgc-wide-hpm-steep", prefer_downward="steep")  # not a number: a clear error, not a TypeError
+
+
+def test_steep_deep_variants_add_the_fingertip_depth_to_the_reach_prior():
+    """``fgc-wide-*-steep-deep``: the ``-steep`` decode with kept grasps pushed down to ``DEEPEN_TO``."""
+    from fgc_sim.policies.network import DEEPEN_TO, STEEP_PRIOR
+
+    for labels in ("hpm", "fcm"):
+        steep, deep = policies.load(f"fgc-wide-{labels}-steep"), policies.load(f"fgc-wide-{labels}-steep-deep")
+        assert deep.name == f"fgc-wide-{labels}-steep-deep" and deep.checkpoint == steep.checkpoint
+        assert deep.prefer_downward == STEEP_PRIOR and deep.decode_config.deepen == DEEPEN_TO == 0.04
+        assert steep.decode_config.deepen is None
+    with pytest.raises(ValueError, match="deepen"):
+        policies.load("fgc-wide-hpm-steep-deep", deepen="deep")
+    with pytest.raises(ValueError, match="deepen"):
+        policies.load("fgc-wide-hpm", deepen=0.5)  # half a metre past the surface: not a fingertip depth

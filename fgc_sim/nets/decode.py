@@ -104,12 +104,23 @@ class DecodeConfig:
     #: (angle, depth) cell with the highest predicted grasp score, one joint choice instead
     #: of two independent ones that need not meet on a labelled grasp.
     cell_choice: str = "classified"
+    #: Push each kept grasp's fingertips as deep as this (m) where the collision check allows
+    #: (``deepen_rows``), the deepest free depth in ``deepen_step`` steps; None (the shipped
+    #: default) keeps the predicted depth. The antipodal heuristic grasps as deep as the
+    #: table lets it; the networks' labels hardly rank depths, and shallow pads slip.
+    deepen: float | None = None
+    #: Depth step (m) of ``deepen``.
+    deepen_step: float = 0.005
 
     def __post_init__(self) -> None:
         if self.cells_per_seed is not None and self.cells_per_seed < 1:
             raise ValueError(f"cells_per_seed must be >= 1 or None, got {self.cells_per_seed!r}")
         if self.cell_choice not in CELL_CHOICES:
             raise ValueError(f"cell_choice must be one of {CELL_CHOICES}, got {self.cell_choice!r}")
+        if self.deepen is not None and not 0 < self.deepen <= 0.1:
+            raise ValueError(f"deepen is a fingertip depth in metres, in (0, 0.1]; got {self.deepen!r}")
+        if not self.deepen_step > 0:
+            raise ValueError(f"deepen_step must be > 0 metres, got {self.deepen_step!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -372,6 +383,33 @@ def approach_angles(rows: np.ndarray, cloud: np.ndarray | Tensor, neighbours: in
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
 
 
+def deepen_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig) -> np.ndarray:
+    """Each row at the deepest depth up to ``cfg.deepen`` (in ``cfg.deepen_step`` steps) whose
+    gripper is free of the cloud; rows already that deep, or with no free deeper depth, stay.
+
+    The grasp centre, rotation and width stay: only the fingertips move further along the
+    approach, so more of the pads closes on the object (and the table, in the cloud, stops them).
+    """
+    if cfg.deepen is None or len(rows) == 0:
+        return rows
+    rows = np.array(rows, dtype=np.float64, copy=True)
+    steps = np.arange(1, int(np.floor((cfg.deepen - rows[:, 3].min()) / cfg.deepen_step + 1e-9)) + 1)
+    if len(steps) == 0:
+        return rows
+    depth = rows[:, 3][:, None] + steps[None, ::-1] * cfg.deepen_step  # deepest first, (n, k)
+    depth = np.minimum(depth, cfg.deepen)
+    wanted = depth > rows[:, 3][:, None] + 1e-9
+    idx, col = np.nonzero(wanted)
+    trial = rows[idx].copy()
+    trial[:, 3] = depth[idx, col]
+    free = np.zeros(depth.shape, dtype=bool)
+    free[idx, col] = ~collision_mask(trial, cloud, cfg)
+    first = free.argmax(axis=1)  # the deepest free trial of each row
+    ok = free[np.arange(len(rows)), first]
+    rows[ok, 3] = depth[np.arange(len(rows)), first][ok]
+    return rows
+
+
 def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig | None = None) -> np.ndarray:
     """Candidate rows (any order) -> best first after collision check, NMS and top-k.
 
@@ -393,6 +431,8 @@ def filter_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig 
         rows = rows[~collision_mask(rows, cloud, cfg)]
     if cfg.top_k is not None:
         rows = rows[: cfg.top_k]
+    if cfg.deepen is not None and cfg.collision:
+        rows = deepen_rows(rows, cloud, cfg)
     return rows
 
 
@@ -401,6 +441,7 @@ __all__ = [
     "approach_angles",
     "collision_mask",
     "decode",
+    "deepen_rows",
     "filter_rows",
     "grasp_nms",
     "raw_grasps",

@@ -26,7 +26,10 @@ in the world than that before the filter: the reach prior the antipodal heuristi
 down from beside the table and executes only the best row. ``prefer_downward`` is the same
 prior without dropping anything: candidates at least that steep are filtered and ranked
 first, the others fill the plan behind them, so a cloud with no steep grasp still gets
-one (docs/experiments/reach-prior.md measures both).
+one (docs/experiments/reach-prior.md measures both). ``deepen`` (off by default) pushes each
+kept grasp's fingertips further along its approach, to the deepest depth up to that value the
+collision check allows (the table in the cloud stops them): the heuristic grasps as deep as the
+table lets it, and the networks' shallow grasps slipped (docs/experiments/deepen.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -109,6 +112,7 @@ class NetworkPolicy(BasePolicy):
         collision_voxel: float = DEFAULT_COLLISION_VOXEL,
         cell_choice: str = "classified",
         width_scale: float = 1.2,
+        deepen: float | None = None,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -118,6 +122,8 @@ class NetworkPolicy(BasePolicy):
         for key, value in (("min_downward", min_downward), ("prefer_downward", prefer_downward)):
             if value is not None and (not isinstance(value, (int, float)) or not -1 <= value <= 1):
                 raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
+        if deepen is not None and (isinstance(deepen, bool) or not isinstance(deepen, (int, float))):
+            raise ValueError(f"deepen is a fingertip depth in metres; got {deepen!r}")
         # Drop grasps whose unit approach points less than this far down in the world (the arm
         # stands beside the table and reaches down; the antipodal heuristic keeps >= 0.25). Off here.
         self.min_downward = None if min_downward is None else float(min_downward)
@@ -141,7 +147,8 @@ class NetworkPolicy(BasePolicy):
         # cells_per_seed: also decode each seed's k best (angle, depth) cells by score (None: only the
         # classified one, GraspNet's); collision_voxel: the collision check's voxel (m; GraspNet's 1 cm);
         # cell_choice: each seed's own cell from the classifiers or from the best predicted score;
-        # width_scale: the opening is the predicted width times this (GraspNet's 1.2).
+        # width_scale: the opening is the predicted width times this (GraspNet's 1.2); deepen: push
+        # each kept grasp's fingertips as deep as this where the collision check allows (off here).
         if not isinstance(collision_voxel, (int, float)) or not 0 < collision_voxel <= 0.05:
             raise ValueError(
                 f"collision_voxel is the collision check's voxel size in metres, in (0, 0.05]; got {collision_voxel!r}"
@@ -154,6 +161,7 @@ class NetworkPolicy(BasePolicy):
             cell_choice=cell_choice,
             width_scale=float(width_scale),
             voxel_size=float(collision_voxel),
+            deepen=None if deepen is None else float(deepen),
         )
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
@@ -227,6 +235,9 @@ def _shipped_factory(checkpoint: str, variant: str = "", **defaults: Any) -> Cal
 #: The reach prior of the ``-steep`` variants (docs/experiments/reach-prior.md): grasps within
 #: about 18 degrees of vertical (downward component >= 0.95) lead the plan, the others follow.
 STEEP_PRIOR = 0.95
+#: The fingertip depth of the ``-steep-deep`` variants (docs/experiments/deepen.md): the deepest of
+#: the labels' four depths, the antipodal heuristic's cap; fixed before it was measured.
+DEEPEN_TO = 0.04
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
 DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
@@ -235,6 +246,14 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
         {"prefer_downward": STEEP_PRIOR},
         "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
         "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
+    )
+    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+} | {
+    f"{base}-steep-deep": (
+        base,
+        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
+        "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+        "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep",
     )
     for base in ("fgc-wide-hpm", "fgc-wide-fcm")
 }
@@ -253,3 +272,9 @@ fgc_wide_hpm = _shipped_factory("fgc-wide-hpm")
 fgc_wide_fcm = _shipped_factory("fgc-wide-fcm")
 fgc_wide_hpm_steep = _shipped_factory("fgc-wide-hpm", "steep", **DECODE_VARIANTS["fgc-wide-hpm-steep"][1])
 fgc_wide_fcm_steep = _shipped_factory("fgc-wide-fcm", "steep", **DECODE_VARIANTS["fgc-wide-fcm-steep"][1])
+fgc_wide_hpm_steep_deep = _shipped_factory(
+    "fgc-wide-hpm", "steep-deep", **DECODE_VARIANTS["fgc-wide-hpm-steep-deep"][1]
+)
+fgc_wide_fcm_steep_deep = _shipped_factory(
+    "fgc-wide-fcm", "steep-deep", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep"][1]
+)

@@ -36,6 +36,9 @@ BUILTIN: dict[str, str] = {
     # the fgc-wide-* checkpoints with the steep-first reach prior in the decode (prefer_downward=0.95)
     "fgc-wide-hpm-steep": "fgc_sim.policies.network:fgc_wide_hpm_steep",
     "fgc-wide-fcm-steep": "fgc_sim.policies.network:fgc_wide_fcm_steep",
+    # the same, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows
+    "fgc-wide-hpm-steep-deep": "fgc_sim.policies.network:fgc_wide_hpm_steep_deep",
+    "fgc-wide-fcm-steep-deep": "fgc_sim.policies.network:fgc_wide_fcm_steep_deep",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
