@@ -177,6 +177,28 @@ def test_gripper_checks():
     assert not points_in_gripper(in_path, rot, centre, width, depth, swept=False)[0]
 
 
+def test_clear_of_table_gives_up_depth_to_keep_the_gripper_above_the_table():
+    from fgc_sim.grasp.grasp_row import make_rows
+    from fgc_sim.policies.gripper_check import clear_of_table
+
+    down = frames(np.array([[0.0, 0.0, -1.0]]), np.array([[0.0, 1.0, 0.0]]))[0]
+    side = frames(np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))[0]
+    # Top-down at z 0.05 depth 0.02 (lowest point 0.03: clear); at z 0.04 depth 0.04 (lowest 0.0:
+    # rises to 0.035); at z 0.012 depth 0.02 (would need depth 0.007 < 0.01: dropped); sideways low (dropped).
+    rots = np.stack([down, down, down, side])
+    centres = np.array([[0.3, 0, 0.05], [0.3, 0, 0.04], [0.3, 0, 0.012], [0.3, 0, 0.005]])
+    rows = make_rows(rots, centres, np.full(4, 0.04), np.array([0.02, 0.04, 0.02, 0.02]), np.arange(4.0, 0, -1))
+    kept = clear_of_table(rows, 0.005, min_depth=0.01)
+    assert kept[:, 0].tolist() == [4.0, 3.0]
+    np.testing.assert_allclose(kept[:, 3], [0.02, 0.035])
+    low = lowest_z(kept[:, 4:13].reshape(-1, 3, 3), kept[:, 13:16], kept[:, 1], kept[:, 3])
+    np.testing.assert_allclose(low, [0.03, 0.005], atol=1e-12)
+    np.testing.assert_array_equal(np.delete(kept, 3, axis=1), np.delete(rows[:2], 3, axis=1))
+    assert rows[1, 3] == 0.04  # input untouched
+    with pytest.raises(ValueError, match="table_clearance"):
+        policies.load("fgc-wide-hpm", table_clearance=-0.01)
+
+
 def test_load_passes_a_name_keyword_to_the_policy():
     """``--policy-arg name=...`` reaches the constructor instead of clashing with load()'s own name."""
     from fgc_sim.policies.network import policies_dir

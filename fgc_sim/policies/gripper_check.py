@@ -99,6 +99,33 @@ def lowest_z(
     return np.minimum(low, mid - ext)
 
 
+def clear_of_table(rows: np.ndarray, clearance: float, min_depth: float, geom: RG2Geometry = RG2) -> np.ndarray:
+    """World-frame grasp rows with fingers and housing at least ``clearance`` above the table
+    top (z = 0): a row that dips below it keeps its centre and gives up depth (the fingertips
+    rise along the approach) down to ``min_depth``; rows that cannot are dropped.
+
+    Why depth: the lowest point of the gripper moves with the fingertips along the approach
+    (``lowest_z`` is linear in depth), and the grasp centre is the point the network chose.
+    """
+    from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, ROW_SIZE, TRANSLATION, WIDTH
+
+    rows = np.array(rows, dtype=np.float64, copy=True).reshape(-1, ROW_SIZE)
+    if len(rows) == 0:
+        return rows
+    rot = rows[:, ROTATION].reshape(-1, 3, 3)
+    low = lowest_z(rot, rows[:, TRANSLATION], rows[:, WIDTH], rows[:, DEPTH], geom)
+    down = -rot[:, 2, 0]  # how fast the gripper's lowest point falls per metre of depth
+    short = low < clearance
+    keep = ~short
+    fixable = short & (down > 1e-6)
+    new_depth = rows[fixable, DEPTH] - (clearance - low[fixable]) / down[fixable]
+    ok = new_depth >= min_depth
+    idx = np.flatnonzero(fixable)[ok]
+    rows[idx, DEPTH] = new_depth[ok]
+    keep[idx] = True
+    return rows[keep]
+
+
 def points_in_gripper(
     points: np.ndarray,
     rotations: np.ndarray,

@@ -48,6 +48,7 @@ import torch
 from fgc_sim.grasp.grasp_row import ROTATION, SCORE, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
+from fgc_sim.policies.gripper_check import clear_of_table
 
 #: The shipped checkpoints (``policies/<name>/``): FGC-GraspNet and the GraspNet baseline on
 #: each label set, and the paper's "Ours (no depth)" ablation on HPM labels (for Table 1).
@@ -76,6 +77,9 @@ SHIPPED = (
 #: (one cell per seed, 1 cm voxel: ``cells_per_seed=None, collision_voxel=0.01``).
 DEFAULT_CELLS_PER_SEED = 8
 DEFAULT_COLLISION_VOXEL = 0.003
+#: ``table_clearance`` gives up depth down to this (m, the labels' shallowest depth) before it
+#: drops a grasp: shallower, the pads hardly cover the object.
+MIN_CLEAR_DEPTH = 0.01
 
 
 def policies_dir() -> Path:
@@ -89,6 +93,14 @@ PAPER_SEEDS = 1024
 def default_passes(num_seed: int) -> int:
     """Forward passes that decode about ``PAPER_SEEDS`` seeds in all (at least 1)."""
     return max(1, round(PAPER_SEEDS / num_seed))
+
+
+def _check_length(key: str, value: Any, low: float, high: float, what: str) -> None:
+    """A ValueError naming ``key`` unless ``value`` is None or a number of metres in [low, high]."""
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+        raise ValueError(f"{key} is {what} in metres, in [{low}, {high}]; got {value!r}")
 
 
 class NetworkPolicy(BasePolicy):
@@ -113,6 +125,7 @@ class NetworkPolicy(BasePolicy):
         cell_choice: str = "classified",
         width_scale: float = 1.2,
         deepen: float | None = None,
+        table_clearance: float | None = None,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -122,8 +135,11 @@ class NetworkPolicy(BasePolicy):
         for key, value in (("min_downward", min_downward), ("prefer_downward", prefer_downward)):
             if value is not None and (not isinstance(value, (int, float)) or not -1 <= value <= 1):
                 raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
-        if deepen is not None and (isinstance(deepen, bool) or not isinstance(deepen, (int, float))):
-            raise ValueError(f"deepen is a fingertip depth in metres; got {deepen!r}")
+        _check_length("deepen", deepen, 0.0, 0.1, "a fingertip depth")
+        _check_length("table_clearance", table_clearance, 0.0, 0.05, "a height above the table")
+        # Keep the simulated RG2 this far above the table top (z = 0), giving up depth where needed,
+        # as the antipodal heuristic does (5 mm there). Off here.
+        self.table_clearance = None if table_clearance is None else float(table_clearance)
         # Drop grasps whose unit approach points less than this far down in the world (the arm
         # stands beside the table and reaches down; the antipodal heuristic keeps >= 0.25). Off here.
         self.min_downward = None if min_downward is None else float(min_downward)
@@ -205,9 +221,12 @@ class NetworkPolicy(BasePolicy):
                 if overlap >= 0:  # the rest keep their order, scored below the steep tier's lowest
                     rest[:, SCORE] -= overlap + 1e-6
                 rows = np.concatenate([rows, rest])[: self.decode_config.top_k]
+        rows = transform_rows(rows, cam_to_world) if len(rows) else rows
+        if self.table_clearance is not None:
+            rows = clear_of_table(rows, self.table_clearance, min_depth=MIN_CLEAR_DEPTH)
         if len(rows) == 0:
             return empty_plan()
-        return finalize_rows(transform_rows(rows, cam_to_world))
+        return finalize_rows(rows)
 
 
 def shipped_policy(checkpoint: str, /, **kwargs: Any) -> NetworkPolicy:
