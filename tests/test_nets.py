@@ -651,6 +651,12 @@ def test_collision_mask_uses_finger_and_housing_boxes():
     frac = DecodeConfig(voxel_size=0.01, collision_thresh=0.01)
     assert not collision_mask(rows[:1], on_finger, frac)[0]
     assert collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.01))[0]
+    # With the executor's 2 cm wider opening the fingers move out 1 cm each side.
+    t = cfg.gripper.finger_thickness
+    beside = (0.02 + t + 0.004) * y_axis[None] + np.array([0, 0, -0.01])  # just outside at the grasp width
+    assert not collision_mask(rows[:1], beside, cfg)[0]
+    assert collision_mask(rows[:1], beside, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
+    assert not collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
     vox = voxelize(np.array([[0.001, 0, 0], [0.002, 0, 0], [0.5, 0, 0]]), 0.01)
     assert len(vox) == 2
 

@@ -76,6 +76,12 @@ class DecodeConfig:
     #: (the authors' rule: 0.01, which is about 2 points for their smaller boxes).
     collision_thresh: float | None = None
     gripper: RG2Boxes = field(default_factory=RG2Boxes)
+    #: Opening beyond the row's width (m) the fingers of the collision check stand at: 0 is
+    #: GraspNet's (the fingers at the grasp width); the simulated executor opens to width + 0.02
+    #: before it approaches (``ExecutorConfig.open_margin``), capped at ``max_opening``.
+    open_margin: float = 0.0
+    #: The RG2's stroke: the collision check's opening never exceeds it (m).
+    max_opening: float = 0.11
     #: Drop colliding grasps before NMS (True), so NMS picks among feasible grasps, or after
     #: it as the authors' test script does (False), where a colliding winner suppresses its
     #: feasible neighbours and the scene is left with fewer grasps.
@@ -271,7 +277,12 @@ def collision_mask(
     g = cfg.gripper
     rot = torch.as_tensor(rows[:, ROTATION].reshape(n, 3, 3), dtype=torch.float32)
     ctr = torch.as_tensor(rows[:, TRANSLATION], dtype=torch.float32)
-    half_w = torch.as_tensor(rows[:, 1] / 2, dtype=torch.float32)[:, None]
+    opening = (
+        np.minimum(rows[:, 1] + cfg.open_margin, max(cfg.max_opening, rows[:, 1].max()))
+        if cfg.open_margin
+        else rows[:, 1]
+    )
+    half_w = torch.as_tensor(opening / 2, dtype=torch.float32)[:, None]
     tip = torch.as_tensor(rows[:, 3], dtype=torch.float32)[:, None]
     back = cfg.approach_dist
     capacity = 0.0

@@ -126,6 +126,7 @@ class NetworkPolicy(BasePolicy):
         width_scale: float = 1.2,
         deepen: float | None = None,
         table_clearance: float | None = None,
+        collision_open_margin: float = 0.0,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -137,6 +138,7 @@ class NetworkPolicy(BasePolicy):
                 raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
         _check_length("deepen", deepen, 0.0, 0.1, "a fingertip depth")
         _check_length("table_clearance", table_clearance, 0.0, 0.05, "a height above the table")
+        _check_length("collision_open_margin", collision_open_margin, 0.0, 0.05, "an opening beyond the grasp width")
         # Keep the simulated RG2 this far above the table top (z = 0), giving up depth where needed,
         # as the antipodal heuristic does (5 mm there). Off here.
         self.table_clearance = None if table_clearance is None else float(table_clearance)
@@ -178,6 +180,8 @@ class NetworkPolicy(BasePolicy):
             width_scale=float(width_scale),
             voxel_size=float(collision_voxel),
             deepen=None if deepen is None else float(deepen),
+            # the collision check's fingers this much wider than the row (the executor opens 2 cm wider)
+            open_margin=float(collision_open_margin),
         )
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
@@ -272,7 +276,7 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
         base,
         {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
         "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
-        "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep",
+        "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
     )
     for base in ("fgc-wide-hpm", "fgc-wide-fcm")
 }
