@@ -55,7 +55,8 @@ from fgc_sim.policies.gripper_check import clear_of_table
 #: ``fgc-seed1-*``, ``fgc-seed2-*``: the ``fgc-*`` recipe again at training seeds 1 and 2,
 #: for the seed spread of the HPM-vs-FCM comparison (eval/hpm_vs_fcm/seeds.md).
 #: ``fgc-wide-*``: the recipe with template-frame training crops and a wider RD-head
-#: (docs/experiments/memorisation.md, "Which head costs the mAP").
+#: (docs/experiments/memorisation.md, "Which head costs the mAP"). ``graspnet-v2-*``: the GraspNet
+#: baseline trained by the same recipe (its preset head; ``--wide-head`` widens FGC's only).
 SHIPPED = (
     "fgc-hpm",
     "fgc-fcm",
@@ -68,6 +69,8 @@ SHIPPED = (
     "fgc-seed2-fcm",
     "fgc-wide-hpm",
     "fgc-wide-fcm",
+    "graspnet-v2-hpm",
+    "graspnet-v2-fcm",
 )
 
 
@@ -279,6 +282,14 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
         "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
     )
     for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+} | {
+    f"{base}-steep-deep": (
+        base,
+        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
+        "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+        "docs/experiments/deepen.md, eval/graspnet_v2",
+    )
+    for base in ("graspnet-v2-hpm", "graspnet-v2-fcm")
 }
 
 
@@ -300,4 +311,12 @@ fgc_wide_hpm_steep_deep = _shipped_factory(
 )
 fgc_wide_fcm_steep_deep = _shipped_factory(
     "fgc-wide-fcm", "steep-deep", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep"][1]
+)
+graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
+graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
+graspnet_v2_hpm_steep_deep = _shipped_factory(
+    "graspnet-v2-hpm", "steep-deep", **DECODE_VARIANTS["graspnet-v2-hpm-steep-deep"][1]
+)
+graspnet_v2_fcm_steep_deep = _shipped_factory(
+    "graspnet-v2-fcm", "steep-deep", **DECODE_VARIANTS["graspnet-v2-fcm-steep-deep"][1]
 )

@@ -39,6 +39,11 @@ BUILTIN: dict[str, str] = {
     # the same, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows
     "fgc-wide-hpm-steep-deep": "fgc_sim.policies.network:fgc_wide_hpm_steep_deep",
     "fgc-wide-fcm-steep-deep": "fgc_sim.policies.network:fgc_wide_fcm_steep_deep",
+    # the GraspNet baseline by the fgc-wide-* recipe (its own head), plain and with that decode
+    "graspnet-v2-hpm": "fgc_sim.policies.network:graspnet_v2_hpm",
+    "graspnet-v2-fcm": "fgc_sim.policies.network:graspnet_v2_fcm",
+    "graspnet-v2-hpm-steep-deep": "fgc_sim.policies.network:graspnet_v2_hpm_steep_deep",
+    "graspnet-v2-fcm-steep-deep": "fgc_sim.policies.network:graspnet_v2_fcm_steep_deep",
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
