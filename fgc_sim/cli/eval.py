@@ -630,5 +630,17 @@ def _run_checked(
     return EXIT_ALL_CRASHED if broken else 0
 
 
+def _ignore_signals_until_exit() -> None:
+    """After ``main`` returns the outputs are complete (or a partial run says so): a SIGINT or
+    SIGTERM during the interpreter's shutdown, which can take seconds under load, would only
+    turn the exit status into the signal's; as a script it is ignored from here on."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_status = main()
+    _ignore_signals_until_exit()
+    sys.exit(exit_status)
