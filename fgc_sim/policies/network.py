@@ -266,35 +266,30 @@ STEEP_PRIOR = 0.95
 DEEPEN_TO = 0.04
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
-DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
-    {
-        f"{base}-steep": (
-            base,
-            {"prefer_downward": STEEP_PRIOR},
-            "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
-            "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
-        )
-        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-    }
-    | {
-        f"{base}-steep-deep": (
-            base,
-            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
-            "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
+    f"{base}-steep": (
+        base,
+        {"prefer_downward": STEEP_PRIOR},
+        "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
+        "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
+    )
+    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+} | {
+    f"{base}-steep-deep": (
+        base,
+        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
+        "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+        measured,
+    )
+    for bases, measured in (
+        (
+            ("fgc-wide-hpm", "fgc-wide-fcm"),
             "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
-        )
-        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-    }
-    | {
-        f"{base}-steep-deep": (
-            base,
-            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
-            "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
-            "docs/experiments/deepen.md, eval/graspnet_v2",
-        )
-        for base in ("graspnet-v2-hpm", "graspnet-v2-fcm")
-    }
-)
+        ),
+        (("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
+    )
+    for base in bases
+}
 
 
 fgc_hpm = _shipped_factory("fgc-hpm")
