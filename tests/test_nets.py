@@ -657,6 +657,11 @@ def test_collision_mask_uses_finger_and_housing_boxes():
     assert not collision_mask(rows[:1], beside, cfg)[0]
     assert collision_mask(rows[:1], beside, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
     assert not collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
+    # A point 14 cm up the finger's line (beside the housing) is on the way down from the executor's
+    # pre-grasp 10 cm back, beyond GraspNet's 5 cm sweep.
+    up_the_path = (0.02 + 0.014) * y_axis[None] + np.array([0, 0, 0.14])
+    assert not collision_mask(rows[:1], up_the_path, cfg)[0]
+    assert collision_mask(rows[:1], up_the_path, DecodeConfig(voxel_size=0.0, approach_dist=0.10))[0]
     vox = voxelize(np.array([[0.001, 0, 0], [0.002, 0, 0], [0.5, 0, 0]]), 0.01)
     assert len(vox) == 2
 

@@ -197,6 +197,9 @@ def test_clear_of_table_gives_up_depth_to_keep_the_gripper_above_the_table():
     assert rows[1, 3] == 0.04  # input untouched
     with pytest.raises(ValueError, match="table_clearance"):
         policies.load("fgc-wide-hpm", table_clearance=-0.01)
+    assert policies.load("fgc-wide-hpm", collision_sweep=0.1).decode_config.approach_dist == 0.1
+    with pytest.raises(ValueError, match="collision_sweep"):
+        policies.load("fgc-wide-hpm", collision_sweep="far")
 
 
 def test_load_passes_a_name_keyword_to_the_policy():

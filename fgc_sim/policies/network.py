@@ -30,6 +30,10 @@ one (docs/experiments/reach-prior.md measures both). ``deepen`` (off by default)
 kept grasp's fingertips further along its approach, to the deepest depth up to that value the
 collision check allows (the table in the cloud stops them): the heuristic grasps as deep as the
 table lets it, and the networks' shallow grasps slipped (docs/experiments/deepen.md).
+``table_clearance`` keeps the gripper that far above the known table plane (giving up depth),
+``collision_open_margin`` and ``collision_sweep`` make the cloud check's gripper open and come
+down as the executor's does (width + 2 cm, from 10 cm back) instead of GraspNet's (the
+grasp width, 5 cm); all three off by default (docs/experiments/executor-check.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -130,6 +134,7 @@ class NetworkPolicy(BasePolicy):
         deepen: float | None = None,
         table_clearance: float | None = None,
         collision_open_margin: float = 0.0,
+        collision_sweep: float = 0.05,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -142,6 +147,7 @@ class NetworkPolicy(BasePolicy):
         _check_length("deepen", deepen, 0.0, 0.1, "a fingertip depth")
         _check_length("table_clearance", table_clearance, 0.0, 0.05, "a height above the table")
         _check_length("collision_open_margin", collision_open_margin, 0.0, 0.05, "an opening beyond the grasp width")
+        _check_length("collision_sweep", collision_sweep, 0.0, 0.3, "an approach length swept by the collision check")
         # Keep the simulated RG2 this far above the table top (z = 0), giving up depth where needed,
         # as the antipodal heuristic does (5 mm there). Off here.
         self.table_clearance = None if table_clearance is None else float(table_clearance)
@@ -185,6 +191,9 @@ class NetworkPolicy(BasePolicy):
             deepen=None if deepen is None else float(deepen),
             # the collision check's fingers this much wider than the row (the executor opens 2 cm wider)
             open_margin=float(collision_open_margin),
+            # the approach length the collision check sweeps the gripper back over: GraspNet's 5 cm;
+            # the executor comes down from a pre-grasp 10 cm back (``ExecutorConfig.standoff``)
+            approach_dist=float(collision_sweep),
         )
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or path.parent.name
