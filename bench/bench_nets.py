@@ -238,17 +238,19 @@ def bench_training_step(data, preset: str, steps: int, compile_dense: bool, seed
         augment=True,
     )
     maker = BatchMaker(today_net, today_views, torch.device("cpu"))
-    if compile_dense:
-        today_net.compile_dense()
 
     def today_batch(i: int, epoch: int):
         return maker.batch([(2 * i + j) % len(today_views) for j in range(2)], epoch)
 
     loss_cfg = tc.loss_config()
-    return {
+    out = {
         "first": _samples_per_s(first_net, first_batch, loss_cfg, steps, 1),
         "today": _samples_per_s(today_net, today_batch, loss_cfg, steps, tc.bank),
     }
+    if compile_dense:  # the same network and batches again, its dense layers compiled (warm: caches full)
+        today_net.compile_dense()
+        out["compiled"] = _samples_per_s(today_net, today_batch, loss_cfg, steps, 2)
+    return out
 
 
 def main() -> None:
@@ -264,7 +266,7 @@ def main() -> None:
     ap.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     ap.add_argument("--data", default=None, help="a dataset root: also time the first and today's training step on it")
     ap.add_argument("--step-iters", type=int, default=8, help="steps per scheme timed on --data")
-    ap.add_argument("--compile", action="store_true", help="compile today's dense layers for the --data timing")
+    ap.add_argument("--compile", action="store_true", help="also time today's step with its dense layers compiled, on --data")
     args = ap.parse_args()
     if args.device == "cuda" and not torch.cuda.is_available():
         raise SystemExit(
@@ -291,12 +293,17 @@ def main() -> None:
             )
     print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
     if args.data:
-        print(f"\n| training step on {args.data} (batch 2) | first samples / s | today's samples / s | ratio |")
-        print("|---|---:|---:|---:|")
+        extra = " today's compiled samples / s | ratio |" if args.compile else ""
+        print(
+            f"\n| training step on {args.data} (batch 2) | first samples / s | today's samples / s | ratio |{extra}"
+        )
+        print("|---|---:|---:|---:|" + ("---:|---:|" if args.compile else ""))
         for preset in args.train_presets:
             r = bench_training_step(args.data, preset, args.step_iters, args.compile)
-            label = f"fgc_graspnet-{preset}" + (" (compiled)" if args.compile else "")
-            print(f"| {label} | {r['first']:.2f} | {r['today']:.2f} | {r['today'] / r['first']:.2f} |", flush=True)
+            row = f"| fgc_graspnet-{preset} | {r['first']:.2f} | {r['today']:.2f} | {r['today'] / r['first']:.2f} |"
+            if "compiled" in r:
+                row += f" {r['compiled']:.2f} | {r['compiled'] / r['first']:.2f} |"
+            print(row, flush=True)
     if args.no_train:
         return
     samples = shipped_training_samples()

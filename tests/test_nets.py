@@ -850,3 +850,47 @@ def test_template_frame_reindexes_cells_to_the_same_grasps():
         cos = float(g_label[:, 1] @ g_tmpl[:, 1])
         assert (-cos if flip else cos) > np.cos(np.radians(7.5))
         torch.testing.assert_close(g_label[:, 0], g_tmpl[:, 0])
+
+
+@pytest.mark.slow
+def test_compiled_dense_layers_give_the_eager_loss_and_gradients():
+    """``compile_dense`` is a speed option only: same parameters, same loss, same gradients;
+    every dense module runs compiled (none left eager past Dynamo's recompile limit)."""
+    from torch._dynamo.utils import counters
+
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    lab = prepare_labels(sc.labels)
+    torch.manual_seed(0)
+    net = build_model(_cfg("fgc", True, "cpu", num_points=1024)).train()
+    pts = torch.from_numpy(sc.cloud)[None].repeat(2, 1, 1)
+
+    def loss_and_grads():
+        torch.manual_seed(1)
+        net.zero_grad()
+        loss, _ = compute_loss(net(pts, labels=[lab, sc.labels]))
+        loss.backward()
+        return loss.detach(), {n: p.grad.clone() for n, p in net.named_parameters()}
+
+    eager_loss, eager_grads = loss_and_grads()
+    names = [n for n, _ in net.named_parameters()]
+    counters.clear()
+    net.compile_dense()
+    assert [n for n, _ in net.named_parameters()] == names
+    compiled_loss, compiled_grads = loss_and_grads()
+    assert not counters["frames"].get("recompile_limit_hit") and not any(
+        "limit" in k for k in counters["unimplemented"]
+    )
+    assert counters["stats"]["unique_graphs"] >= len(net.dense_modules())
+    assert torch.allclose(compiled_loss, eager_loss, rtol=1e-4, atol=1e-5)
+    # Float32 reassociation, amplified by BatchNorm's backward on a batch of 2: about 0.5 % of the
+    # gradient's norm overall, up to about 1 % per tensor. Biases in front of a BatchNorm have a
+    # gradient of zero up to rounding (1e-8), which is all they differ by.
+    flat = torch.cat([eager_grads[n].flatten() for n in names])
+    diff = torch.cat([(compiled_grads[n] - eager_grads[n]).flatten() for n in names])
+    assert diff.norm() < 0.02 * flat.norm()
+    for n in names:
+        g = eager_grads[n].norm()
+        if g > 1e-4 * flat.norm():
+            assert (compiled_grads[n] - eager_grads[n]).norm() < 0.05 * g, n
+    net.uncompile_dense()
+    assert torch.allclose(loss_and_grads()[0], eager_loss, rtol=1e-5, atol=1e-6)

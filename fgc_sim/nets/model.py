@@ -211,7 +211,14 @@ class GraspNetwork(nn.Module):
         ``LocalAttention.forward_last``) is compiled for fixed shapes; the first step at a new
         batch size recompiles once.
         """
-        for m in self.dense_modules():
+        import torch._dynamo.config as dynamo_config
+
+        # Dynamo caches compiled code per Python function, not per module: every instance of one
+        # block class (the backbone's SA / FP layers, the heads' shared MLPs) is a recompile of the
+        # same ``forward``, and past the default limit of 8 the rest silently run eager.
+        modules = list(self.dense_modules())
+        dynamo_config.recompile_limit = max(dynamo_config.recompile_limit, 4 * len(modules) + 8)
+        for m in modules:
             m.compile(dynamic=False)
         att = self.crop.attention
         if att is not None:
