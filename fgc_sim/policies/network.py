@@ -274,6 +274,11 @@ STEEP_PRIOR = 0.95
 #: the labels' four depths, the antipodal heuristic's cap; fixed before it was measured.
 DEEPEN_TO = 0.04
 
+#: The table clearance of the ``-steep-deep-clear`` variants (docs/experiments/executor-check.md):
+#: the planned gripper stays out of the known table plane (z = 0), with no margin; the cloud alone
+#: misses the table in the object's shadow, where deepened fingertips went into it.
+TABLE_CLEARANCE = 0.0
+
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
 DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
     f"{base}-steep": (
@@ -298,6 +303,14 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
         (("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
     )
     for base in bases
+} | {
+    f"{base}-steep-deep-clear": (
+        base,
+        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO, "table_clearance": TABLE_CLEARANCE},
+        "the -steep-deep decode with no grasp planned into the table plane (depth given up where it would be)",
+        "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
+    )
+    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
 }
 
 
@@ -319,6 +332,12 @@ fgc_wide_hpm_steep_deep = _shipped_factory(
 )
 fgc_wide_fcm_steep_deep = _shipped_factory(
     "fgc-wide-fcm", "steep-deep", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep"][1]
+)
+fgc_wide_hpm_steep_deep_clear = _shipped_factory(
+    "fgc-wide-hpm", "steep-deep-clear", **DECODE_VARIANTS["fgc-wide-hpm-steep-deep-clear"][1]
+)
+fgc_wide_fcm_steep_deep_clear = _shipped_factory(
+    "fgc-wide-fcm", "steep-deep-clear", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep-clear"][1]
 )
 graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")

@@ -39,6 +39,9 @@ BUILTIN: dict[str, str] = {
     # the same, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows
     "fgc-wide-hpm-steep-deep": "fgc_sim.policies.network:fgc_wide_hpm_steep_deep",
     "fgc-wide-fcm-steep-deep": "fgc_sim.policies.network:fgc_wide_fcm_steep_deep",
+    # ... and no grasp planned into the known table plane (table_clearance=0)
+    "fgc-wide-hpm-steep-deep-clear": "fgc_sim.policies.network:fgc_wide_hpm_steep_deep_clear",
+    "fgc-wide-fcm-steep-deep-clear": "fgc_sim.policies.network:fgc_wide_fcm_steep_deep_clear",
     # the GraspNet baseline by the fgc-wide-* recipe (its own head), plain and with that decode
     "graspnet-v2-hpm": "fgc_sim.policies.network:graspnet_v2_hpm",
     "graspnet-v2-fcm": "fgc_sim.policies.network:graspnet_v2_fcm",
