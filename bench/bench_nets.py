@@ -266,7 +266,9 @@ def main() -> None:
     ap.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     ap.add_argument("--data", default=None, help="a dataset root: also time the first and today's training step on it")
     ap.add_argument("--step-iters", type=int, default=8, help="steps per scheme timed on --data")
-    ap.add_argument("--compile", action="store_true", help="also time today's step with its dense layers compiled, on --data")
+    ap.add_argument(
+        "--compile", action="store_true", help="also time today's step with its dense layers compiled, on --data"
+    )
     args = ap.parse_args()
     if args.device == "cuda" and not torch.cuda.is_available():
         raise SystemExit(
@@ -294,9 +296,7 @@ def main() -> None:
     print("\nReference: Contact-GraspNet, about 1.5 s per 20,000-point scene.")
     if args.data:
         extra = " today's compiled samples / s | ratio |" if args.compile else ""
-        print(
-            f"\n| training step on {args.data} (batch 2) | first samples / s | today's samples / s | ratio |{extra}"
-        )
+        print(f"\n| training step on {args.data} (batch 2) | first samples / s | today's samples / s | ratio |{extra}")
         print("|---|---:|---:|---:|" + ("---:|---:|" if args.compile else ""))
         for preset in args.train_presets:
             r = bench_training_step(args.data, preset, args.step_iters, args.compile)

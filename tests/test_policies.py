@@ -285,7 +285,10 @@ def test_steep_deep_clear_variants_keep_the_planned_gripper_out_of_the_table():
     from fgc_sim.policies.network import TABLE_CLEARANCE
 
     for labels in ("hpm", "fcm"):
-        deep, clear = policies.load(f"fgc-wide-{labels}-steep-deep"), policies.load(f"fgc-wide-{labels}-steep-deep-clear")
+        deep, clear = (
+            policies.load(f"fgc-wide-{labels}-steep-deep"),
+            policies.load(f"fgc-wide-{labels}-steep-deep-clear"),
+        )
         assert clear.name == f"fgc-wide-{labels}-steep-deep-clear" and clear.checkpoint == deep.checkpoint
         assert clear.decode_config == deep.decode_config and clear.prefer_downward == deep.prefer_downward
         assert deep.table_clearance is None and clear.table_clearance == TABLE_CLEARANCE == 0.0
