@@ -280,38 +280,42 @@ DEEPEN_TO = 0.04
 TABLE_CLEARANCE = 0.0
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
-DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
-    f"{base}-steep": (
-        base,
-        {"prefer_downward": STEEP_PRIOR},
-        "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
-        "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
-    )
-    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-} | {
-    f"{base}-steep-deep": (
-        base,
-        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
-        "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
-        measured,
-    )
-    for bases, measured in (
-        (
-            ("fgc-wide-hpm", "fgc-wide-fcm"),
-            "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
-        ),
-        (("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
-    )
-    for base in bases
-} | {
-    f"{base}-steep-deep-clear": (
-        base,
-        {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO, "table_clearance": TABLE_CLEARANCE},
-        "the -steep-deep decode with no grasp planned into the table plane (depth given up where it would be)",
-        "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
-    )
-    for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-}
+DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
+    {
+        f"{base}-steep": (
+            base,
+            {"prefer_downward": STEEP_PRIOR},
+            "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
+            "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
+        )
+        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+    }
+    | {
+        f"{base}-steep-deep": (
+            base,
+            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
+            "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+            measured,
+        )
+        for bases, measured in (
+            (
+                ("fgc-wide-hpm", "fgc-wide-fcm"),
+                "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
+            ),
+            (("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
+        )
+        for base in bases
+    }
+    | {
+        f"{base}-steep-deep-clear": (
+            base,
+            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO, "table_clearance": TABLE_CLEARANCE},
+            "the -steep-deep decode with no grasp planned into the table plane (depth given up where it would be)",
+            "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
+        )
+        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+    }
+)
 
 
 fgc_hpm = _shipped_factory("fgc-hpm")
