@@ -33,7 +33,8 @@ table lets it, and the networks' shallow grasps slipped (docs/experiments/deepen
 ``table_clearance`` keeps the gripper that far above the known table plane (giving up depth),
 ``collision_open_margin`` and ``collision_sweep`` make the cloud check's gripper open and come
 down as the executor's does (width + 2 cm, from 10 cm back) instead of GraspNet's (the
-grasp width, 5 cm); all three off by default (docs/experiments/executor-check.md).
+grasp width, 5 cm); the first off, the other two GraspNet's by default
+(docs/experiments/executor-check.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -318,6 +319,12 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
 )
 
 
+def _variant_factory(name: str) -> Callable[..., NetworkPolicy]:
+    """The registry's factory for the decode variant ``name`` of ``DECODE_VARIANTS``."""
+    base, defaults = DECODE_VARIANTS[name][:2]
+    return _shipped_factory(base, name.removeprefix(f"{base}-"), **defaults)
+
+
 fgc_hpm = _shipped_factory("fgc-hpm")
 fgc_fcm = _shipped_factory("fgc-fcm")
 graspnet_hpm = _shipped_factory("graspnet-hpm")
@@ -329,25 +336,13 @@ fgc_seed2_hpm = _shipped_factory("fgc-seed2-hpm")
 fgc_seed2_fcm = _shipped_factory("fgc-seed2-fcm")
 fgc_wide_hpm = _shipped_factory("fgc-wide-hpm")
 fgc_wide_fcm = _shipped_factory("fgc-wide-fcm")
-fgc_wide_hpm_steep = _shipped_factory("fgc-wide-hpm", "steep", **DECODE_VARIANTS["fgc-wide-hpm-steep"][1])
-fgc_wide_fcm_steep = _shipped_factory("fgc-wide-fcm", "steep", **DECODE_VARIANTS["fgc-wide-fcm-steep"][1])
-fgc_wide_hpm_steep_deep = _shipped_factory(
-    "fgc-wide-hpm", "steep-deep", **DECODE_VARIANTS["fgc-wide-hpm-steep-deep"][1]
-)
-fgc_wide_fcm_steep_deep = _shipped_factory(
-    "fgc-wide-fcm", "steep-deep", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep"][1]
-)
-fgc_wide_hpm_steep_deep_clear = _shipped_factory(
-    "fgc-wide-hpm", "steep-deep-clear", **DECODE_VARIANTS["fgc-wide-hpm-steep-deep-clear"][1]
-)
-fgc_wide_fcm_steep_deep_clear = _shipped_factory(
-    "fgc-wide-fcm", "steep-deep-clear", **DECODE_VARIANTS["fgc-wide-fcm-steep-deep-clear"][1]
-)
+fgc_wide_hpm_steep = _variant_factory("fgc-wide-hpm-steep")
+fgc_wide_fcm_steep = _variant_factory("fgc-wide-fcm-steep")
+fgc_wide_hpm_steep_deep = _variant_factory("fgc-wide-hpm-steep-deep")
+fgc_wide_fcm_steep_deep = _variant_factory("fgc-wide-fcm-steep-deep")
+fgc_wide_hpm_steep_deep_clear = _variant_factory("fgc-wide-hpm-steep-deep-clear")
+fgc_wide_fcm_steep_deep_clear = _variant_factory("fgc-wide-fcm-steep-deep-clear")
 graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
-graspnet_v2_hpm_steep_deep = _shipped_factory(
-    "graspnet-v2-hpm", "steep-deep", **DECODE_VARIANTS["graspnet-v2-hpm-steep-deep"][1]
-)
-graspnet_v2_fcm_steep_deep = _shipped_factory(
-    "graspnet-v2-fcm", "steep-deep", **DECODE_VARIANTS["graspnet-v2-fcm-steep-deep"][1]
-)
+graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")
+graspnet_v2_fcm_steep_deep = _variant_factory("graspnet-v2-fcm-steep-deep")
