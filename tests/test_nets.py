@@ -722,6 +722,39 @@ def test_deepen_pushes_fingertips_down_to_the_table_and_no_further():
         DecodeConfig(deepen=0.5)
 
 
+def test_turn_to_approach_points_the_gripper_straight_down_and_keeps_the_jaws_direction():
+    from fgc_sim.grasp.grasp_row import make_rows
+    from fgc_sim.nets.decode import turn_to_approach
+
+    # Two grasps tilted 16 degrees off straight down (about x and about y), at different in-plane
+    # angles, and one whose closing axis lies along the new approach (a side grasp).
+    tilt = np.deg2rad(16.0)
+    approaches = np.array([[0.0, np.sin(tilt), -np.cos(tilt)], [np.sin(tilt), 0.0, -np.cos(tilt)], [1.0, 0.0, 0.0]])
+    rot = np.stack([np_vp(approaches[0], 0.3), np_vp(approaches[1], 1.2), np_vp(approaches[2], np.pi / 2)])
+    rot[2] = np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # closing axis straight down
+    centres = np.array([[0.1, 0.0, 0.02], [0.3, -0.1, 0.05], [0.2, 0.2, 0.1]])
+    widths, depths, scores = np.array([0.04, 0.06, 0.05]), np.array([0.01, 0.02, 0.03]), np.array([0.9, 0.5, 0.1])
+    rows = make_rows(rot, centres, widths, depths, scores)
+    down = np.array([0.0, 0.0, -1.0])
+    out = turn_to_approach(rows, down)
+    new = out[:, 4:13].reshape(-1, 3, 3)
+    for r in new:
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-9)
+        assert np.linalg.det(r) == pytest.approx(1.0)
+        np.testing.assert_allclose(r[:, 0], down, atol=1e-12)
+    # The jaws keep their horizontal direction (the smallest turn), up to normalisation.
+    for old, r in zip(rot[:2], new[:2]):
+        horizontal = old[:, 1] - old[2, 1] * np.array([0, 0, 1.0])
+        np.testing.assert_allclose(r[:, 1], horizontal / np.linalg.norm(horizontal), atol=1e-9)
+    # Side grasp: the closing axis was along the new approach; it takes the old approach's direction.
+    assert abs(new[2][:, 1] @ np.array([1.0, 0, 0])) < 1e-9 and abs(new[2][:, 1] @ down) < 1e-9
+    # Everything but the rotation stays; the input is untouched.
+    keep = [0, 1, 2, 3, 13, 14, 15, 16]
+    np.testing.assert_array_equal(out[:, keep], rows[:, keep])
+    np.testing.assert_array_equal(rows[:, 4:13].reshape(-1, 3, 3), rot)
+    assert turn_to_approach(rows[:0], down).shape == (0, 17)
+
+
 def test_approach_angle_is_measured_from_the_cloud_normal_and_filters_when_asked():
     from fgc_sim.grasp.grasp_row import make_rows
     from fgc_sim.nets.decode import approach_angles

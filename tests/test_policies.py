@@ -292,3 +292,20 @@ def test_steep_deep_clear_variants_keep_the_planned_gripper_out_of_the_table():
         assert clear.name == f"fgc-wide-{labels}-steep-deep-clear" and clear.checkpoint == deep.checkpoint
         assert clear.decode_config == deep.decode_config and clear.prefer_downward == deep.prefer_downward
         assert deep.table_clearance is None and clear.table_clearance == TABLE_CLEARANCE == 0.0
+
+
+def test_vertical_variants_turn_the_steep_tier_straight_down():
+    """``fgc-wide-*-steep-deep-clear-vertical``: the ``-clear`` decode plus ``snap_vertical=SNAP_VERTICAL``."""
+    from fgc_sim.policies.network import SNAP_VERTICAL, STEEP_PRIOR
+
+    for labels in ("hpm", "fcm"):
+        clear, vertical = (
+            policies.load(f"fgc-wide-{labels}-steep-deep-clear"),
+            policies.load(f"fgc-wide-{labels}-steep-deep-clear-vertical"),
+        )
+        assert vertical.name == f"fgc-wide-{labels}-steep-deep-clear-vertical"
+        assert vertical.checkpoint == clear.checkpoint and vertical.decode_config == clear.decode_config
+        assert vertical.table_clearance == clear.table_clearance and vertical.prefer_downward == clear.prefer_downward
+        assert clear.snap_vertical is None and vertical.snap_vertical == SNAP_VERTICAL == STEEP_PRIOR
+    with pytest.raises(ValueError, match="snap_vertical"):
+        policies.load("fgc-wide-hpm", snap_vertical="down")

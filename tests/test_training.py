@@ -130,6 +130,18 @@ def test_more_passes_and_views_widen_the_candidate_pool(trained: Path, tmp_path:
     assert np.ptp(shift) < 1e-9 and shift[0] <= 0
     with pytest.raises(ValueError, match="prefer_downward"):
         NetworkPolicy(checkpoint, prefer_downward=-1.5)
+    # snap_vertical turns exactly the grasps at least that steep to straight down, about their
+    # centre; the others, and every centre, width and depth, stay as they were
+    snap = NetworkPolicy(checkpoint, passes=3, views_per_seed=2, snap_vertical=threshold)
+    snap.decode_config = DecodeConfig(nms=False, collision=False, top_k=None)
+    snapped = snap.plan(obs)
+    assert len(snapped) == len(wide)
+    turned = -snapped[:, 10] > 1 - 1e-6
+    assert turned.sum() == n_steep
+    np.testing.assert_allclose(snapped[:, [1, 2, 3, 13, 14, 15]], wide[:, [1, 2, 3, 13, 14, 15]])
+    np.testing.assert_allclose(np.sort(snapped[~turned, 4:13], axis=0), np.sort(wide[down < threshold, 4:13], axis=0))
+    with pytest.raises(ValueError, match="snap_vertical"):
+        NetworkPolicy(checkpoint, snap_vertical=1.5)
 
 
 def test_training_samples_follow_the_table_cut(tiny_data: Path):

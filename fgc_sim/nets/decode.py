@@ -394,6 +394,31 @@ def approach_angles(rows: np.ndarray, cloud: np.ndarray | Tensor, neighbours: in
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
 
 
+def turn_to_approach(rows: np.ndarray, approach: np.ndarray) -> np.ndarray:
+    """Rows with their approach turned to the unit vector ``approach``, about the grasp centre.
+
+    The closing axis becomes the old one with its component along the new approach removed
+    (the smallest turn of the jaws); a row whose closing axis lay along ``approach`` takes the
+    old approach's in-plane direction instead. Centre, width, depth and score stay. Why: the
+    300 approach views nearest straight down are 8 and 16 degrees off it, and at the edges of
+    the UR3's workspace those tilts are what the arm cannot reach (docs/experiments/vertical-snap.md).
+    """
+    rows = np.array(rows, dtype=np.float64, copy=True).reshape(-1, ROW_SIZE)
+    if len(rows) == 0:
+        return rows
+    a = np.asarray(approach, dtype=np.float64).reshape(3)
+    a = a / np.linalg.norm(a)
+    rot = rows[:, ROTATION].reshape(-1, 3, 3)
+    closing = rot[:, :, 1] - (rot[:, :, 1] @ a)[:, None] * a
+    fallback = rot[:, :, 0] - (rot[:, :, 0] @ a)[:, None] * a
+    degenerate = np.linalg.norm(closing, axis=1) < 1e-6
+    closing[degenerate] = np.cross(a, fallback[degenerate])
+    closing /= np.linalg.norm(closing, axis=1, keepdims=True)
+    height = np.cross(a, closing)
+    rows[:, ROTATION] = np.stack([np.broadcast_to(a, closing.shape), closing, height], axis=2).reshape(-1, 9)
+    return rows
+
+
 def deepen_rows(rows: np.ndarray, cloud: np.ndarray | Tensor, cfg: DecodeConfig) -> np.ndarray:
     """Each row at the deepest depth up to ``cfg.deepen`` (in ``cfg.deepen_step`` steps) whose
     gripper is free of the cloud; rows already that deep, or with no free deeper depth, stay.
@@ -457,5 +482,6 @@ __all__ = [
     "grasp_nms",
     "raw_grasps",
     "recentre_rows",
+    "turn_to_approach",
     "voxelize",
 ]

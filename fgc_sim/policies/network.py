@@ -30,6 +30,10 @@ one (docs/experiments/reach-prior.md measures both). ``deepen`` (off by default)
 kept grasp's fingertips further along its approach, to the deepest depth up to that value the
 collision check allows (the table in the cloud stops them): the heuristic grasps as deep as the
 table lets it, and the networks' shallow grasps slipped (docs/experiments/deepen.md).
+``snap_vertical`` (off by default) turns every candidate at least that steep to straight down
+about its centre before the filter: the 300-view grid has no vertical view (the nearest are 8
+and 16 degrees off), the heuristic grasps straight down, and at the edges of the workspace the
+tilt is what the UR3 cannot reach (docs/experiments/vertical-snap.md).
 ``table_clearance`` keeps the gripper that far above the known table plane (giving up depth),
 ``collision_open_margin`` and ``collision_sweep`` make the cloud check's gripper open and come
 down as the executor's does (width + 2 cm, from 10 cm back) instead of GraspNet's (the
@@ -136,13 +140,18 @@ class NetworkPolicy(BasePolicy):
         table_clearance: float | None = None,
         collision_open_margin: float = 0.0,
         collision_sweep: float = 0.05,
+        snap_vertical: float | None = None,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
             raise ValueError(f"passes ({passes}) and views_per_seed ({views_per_seed}) must be >= 1")
         if max_approach_angle is not None and not 0 < max_approach_angle <= 90:
             raise ValueError(f"max_approach_angle must be in (0, 90] degrees, got {max_approach_angle!r}")
-        for key, value in (("min_downward", min_downward), ("prefer_downward", prefer_downward)):
+        for key, value in (
+            ("min_downward", min_downward),
+            ("prefer_downward", prefer_downward),
+            ("snap_vertical", snap_vertical),
+        ):
             if value is not None and (not isinstance(value, (int, float)) or not -1 <= value <= 1):
                 raise ValueError(f"{key} is the approach's downward component, in [-1, 1]; got {value!r}")
         _check_length("deepen", deepen, 0.0, 0.1, "a fingertip depth")
@@ -157,6 +166,9 @@ class NetworkPolicy(BasePolicy):
         self.min_downward = None if min_downward is None else float(min_downward)
         # Rank grasps at least this steep ahead of the rest (nothing dropped). Off here.
         self.prefer_downward = None if prefer_downward is None else float(prefer_downward)
+        # Turn grasps at least this steep to straight down, about their centre, before the
+        # collision check (the view grid has no vertical view; the tilts cost reach). Off here.
+        self.snap_vertical = None if snap_vertical is None else float(snap_vertical)
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -201,7 +213,7 @@ class NetworkPolicy(BasePolicy):
         self.checkpoint = path
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        from fgc_sim.nets.decode import filter_rows, raw_grasps
+        from fgc_sim.nets.decode import filter_rows, raw_grasps, turn_to_approach
         from fgc_sim.nets.input_cloud import input_candidates, sample_input
 
         mask = observation["points_mask"].astype(bool)
@@ -224,6 +236,11 @@ class NetworkPolicy(BasePolicy):
                     candidates.append(raw_grasps(end, cfg.depths, self.decode_config)[0])
         pooled = np.concatenate(candidates)
         downward = -(pooled[:, ROTATION].reshape(-1, 3, 3)[:, :, 0] @ cam_to_world[:3, :3].T)[:, 2]
+        if self.snap_vertical is not None:
+            turn = downward >= self.snap_vertical
+            world_down_in_camera = cam_to_world[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+            pooled[turn] = turn_to_approach(pooled[turn], world_down_in_camera)
+            downward[turn] = 1.0
         if self.min_downward is not None:
             pooled, downward = pooled[downward >= self.min_downward], downward[downward >= self.min_downward]
         cloud_t = torch.from_numpy(cloud)
@@ -280,6 +297,11 @@ DEEPEN_TO = 0.04
 #: misses the table in the object's shadow, where deepened fingertips went into it.
 TABLE_CLEARANCE = 0.0
 
+#: The vertical snap of the ``-steep-deep-clear-vertical`` variants (docs/experiments/vertical-snap.md):
+#: the reach prior's steep tier (the same threshold, fixed before it was measured) is turned to
+#: straight down, as the antipodal heuristic grasps.
+SNAP_VERTICAL = STEEP_PRIOR
+
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
 DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
     {
@@ -316,6 +338,20 @@ DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
         )
         for base in ("fgc-wide-hpm", "fgc-wide-fcm")
     }
+    | {
+        f"{base}-steep-deep-clear-vertical": (
+            base,
+            {
+                "prefer_downward": STEEP_PRIOR,
+                "deepen": DEEPEN_TO,
+                "table_clearance": TABLE_CLEARANCE,
+                "snap_vertical": SNAP_VERTICAL,
+            },
+            "the -steep-deep-clear decode with the steep grasps turned to straight down about their centre",
+            "docs/experiments/vertical-snap.md, eval/hpm_vs_fcm_wide_vertical",
+        )
+        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
+    }
 )
 
 
@@ -342,6 +378,8 @@ fgc_wide_hpm_steep_deep = _variant_factory("fgc-wide-hpm-steep-deep")
 fgc_wide_fcm_steep_deep = _variant_factory("fgc-wide-fcm-steep-deep")
 fgc_wide_hpm_steep_deep_clear = _variant_factory("fgc-wide-hpm-steep-deep-clear")
 fgc_wide_fcm_steep_deep_clear = _variant_factory("fgc-wide-fcm-steep-deep-clear")
+fgc_wide_hpm_steep_deep_clear_vertical = _variant_factory("fgc-wide-hpm-steep-deep-clear-vertical")
+fgc_wide_fcm_steep_deep_clear_vertical = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical")
 graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
 graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")
