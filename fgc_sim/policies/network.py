@@ -302,57 +302,54 @@ TABLE_CLEARANCE = 0.0
 #: straight down, as the antipodal heuristic grasps.
 SNAP_VERTICAL = STEEP_PRIOR
 
-#: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
-DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = (
-    {
-        f"{base}-steep": (
-            base,
-            {"prefer_downward": STEEP_PRIOR},
-            "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
-            "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep",
-        )
-        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-    }
-    | {
-        f"{base}-steep-deep": (
-            base,
-            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO},
-            "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
-            measured,
-        )
-        for bases, measured in (
-            (
-                ("fgc-wide-hpm", "fgc-wide-fcm"),
-                "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep",
-            ),
-            (("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
-        )
-        for base in bases
-    }
-    | {
-        f"{base}-steep-deep-clear": (
-            base,
-            {"prefer_downward": STEEP_PRIOR, "deepen": DEEPEN_TO, "table_clearance": TABLE_CLEARANCE},
-            "the -steep-deep decode with no grasp planned into the table plane (depth given up where it would be)",
-            "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
-        )
-        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-    }
-    | {
-        f"{base}-steep-deep-clear-vertical": (
-            base,
-            {
-                "prefer_downward": STEEP_PRIOR,
-                "deepen": DEEPEN_TO,
-                "table_clearance": TABLE_CLEARANCE,
-                "snap_vertical": SNAP_VERTICAL,
-            },
-            "the -steep-deep-clear decode with the steep grasps turned to straight down about their centre",
-            "docs/experiments/vertical-snap.md, eval/hpm_vs_fcm_wide_vertical",
-        )
-        for base in ("fgc-wide-hpm", "fgc-wide-fcm")
-    }
+#: What each decode step adds to the variant its name extends (``steep-deep`` is ``steep`` plus
+#: ``deepen``), and why.
+_DECODE_STEPS: dict[str, tuple[dict[str, Any], str]] = {
+    "steep": (
+        {"prefer_downward": STEEP_PRIOR},
+        "grasps within about 18 degrees of vertical ranked first, the rest behind them (a reach prior)",
+    ),
+    "steep-deep": (
+        {"deepen": DEEPEN_TO},
+        "the reach prior, and each kept grasp's fingertips pushed down to 4 cm where the collision check allows",
+    ),
+    "steep-deep-clear": (
+        {"table_clearance": TABLE_CLEARANCE},
+        "the -steep-deep decode with no grasp planned into the table plane (depth given up where it would be)",
+    ),
+    "steep-deep-clear-vertical": (
+        {"snap_vertical": SNAP_VERTICAL},
+        "the -steep-deep-clear decode with the steep grasps turned to straight down about their centre",
+    ),
+}
+
+
+def _decode_defaults(suffix: str) -> dict[str, Any]:
+    """A variant suffix's decode defaults: those of the suffix less its last step, plus its own."""
+    parent = suffix.rpartition("-")[0]
+    return {**(_decode_defaults(parent) if parent else {}), **_DECODE_STEPS[suffix][0]}
+
+
+_WIDE = ("fgc-wide-hpm", "fgc-wide-fcm")
+#: The checkpoints registered with each decode step, and where that was measured.
+_REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
+    ("steep", _WIDE, "docs/experiments/reach-prior.md, eval/hpm_vs_fcm_wide_steep, eval/real/single_wide_steep"),
+    ("steep-deep", _WIDE, "docs/experiments/deepen.md, eval/hpm_vs_fcm_wide_deep, eval/real/single_wide_deep"),
+    ("steep-deep", ("graspnet-v2-hpm", "graspnet-v2-fcm"), "docs/experiments/deepen.md, eval/graspnet_v2"),
+    (
+        "steep-deep-clear",
+        _WIDE,
+        "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
+    ),
+    ("steep-deep-clear-vertical", _WIDE, "docs/experiments/vertical-snap.md, eval/hpm_vs_fcm_wide_vertical"),
 )
+
+#: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
+DECODE_VARIANTS: dict[str, tuple[str, dict[str, Any], str, str]] = {
+    f"{base}-{suffix}": (base, _decode_defaults(suffix), _DECODE_STEPS[suffix][1], measured)
+    for suffix, bases, measured in _REGISTERED
+    for base in bases
+}
 
 
 def _variant_factory(name: str) -> Callable[..., NetworkPolicy]:
