@@ -309,3 +309,32 @@ def test_vertical_variants_turn_the_steep_tier_straight_down():
         assert clear.snap_vertical is None and vertical.snap_vertical == SNAP_VERTICAL == STEEP_PRIOR
     with pytest.raises(ValueError, match="snap_vertical"):
         policies.load("fgc-wide-hpm", snap_vertical="down")
+
+
+def test_reach_variants_rank_what_the_ur3_can_lift_first():
+    """``fgc-wide-*-steep-deep-clear-vertical-reach``: the ``-vertical`` decode plus ``reach_prior=True``."""
+    for labels in ("hpm", "fcm"):
+        vertical, reach = (
+            policies.load(f"fgc-wide-{labels}-steep-deep-clear-vertical"),
+            policies.load(f"fgc-wide-{labels}-steep-deep-clear-vertical-reach"),
+        )
+        assert reach.name == f"fgc-wide-{labels}-steep-deep-clear-vertical-reach"
+        assert reach.checkpoint == vertical.checkpoint and reach.decode_config == vertical.decode_config
+        assert reach.snap_vertical == vertical.snap_vertical and reach.table_clearance == vertical.table_clearance
+        assert not vertical.reach_prior and reach.reach_prior
+    with pytest.raises(ValueError, match="reach_prior"):
+        policies.load("fgc-wide-hpm", reach_prior="yes")
+
+
+def test_reach_prior_puts_a_reachable_row_first(scene_obs):
+    """Object 44 rests 0.42 m from the base: the plain decode's best rows lie beyond the lift's
+    reach; with the prior every reachable row leads the plan, nothing dropped."""
+    from fgc_sim.policies.reach import UR3_STRAIGHT_DOWN
+
+    obs = scene_obs[1][2]
+    plain = policies.load("fgc-wide-hpm-steep-deep-clear-vertical", seed=0).plan(obs)
+    ranked = policies.load("fgc-wide-hpm-steep-deep-clear-vertical-reach", seed=0).plan(obs)
+    inside = UR3_STRAIGHT_DOWN.reachable(plain)
+    assert len(ranked) == len(plain) and 0 < inside.sum() < len(plain) and not inside[0]
+    assert UR3_STRAIGHT_DOWN.reachable(ranked)[: inside.sum()].all()
+    assert (np.diff(ranked[:, SCORE]) <= 0).all()

@@ -39,6 +39,7 @@ from fgc_sim.grasp.grasp_row import DEFAULT_HEIGHT, MAX_WIDTH, make_rows
 from fgc_sim.pointcloud import oriented_normals
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import RG2, frames, lowest_z, points_in_gripper, tilt_about, voxel_downsample
+from fgc_sim.policies.reach import reachable_first
 
 #: Default workspace (world.toml) with the observation's crop margin: rows outside are dropped.
 WORKSPACE_X = (0.16 - 0.05, 0.40 + 0.05)
@@ -72,6 +73,7 @@ class AntipodalHeuristicPolicy(BasePolicy):
         slab_angles: int = 6,
         table_clearance: float = 0.005,
         width_margin: float = 0.012,
+        reach_prior: bool = False,
     ):
         super().__init__(seed)
         self.max_grasps = max_grasps
@@ -86,6 +88,11 @@ class AntipodalHeuristicPolicy(BasePolicy):
         self.slab_angles = slab_angles
         self.table_clearance = table_clearance
         self.width_margin = width_margin
+        # Rank rows the UR3 can reach straight down and lift from first (fgc_sim.policies.reach):
+        # off, the heuristic's published numbers; on, for comparison with the networks' prior.
+        if not isinstance(reach_prior, bool):
+            raise ValueError(f"reach_prior is true or false; got {reach_prior!r}")
+        self.reach_prior = reach_prior
 
     # -- plan ----------------------------------------------------------------------------
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -138,6 +145,8 @@ class AntipodalHeuristicPolicy(BasePolicy):
         s_wide = 1.0 - np.clip((c["width"] - 0.08) / 0.03, 0, 1)
         score = 0.3 * c["antipodal"] + 0.3 * vert + 0.3 * s_ctr + 0.1 * s_wide
         rows = make_rows(rot, c["centre"], c["width"], c["depth"], score, heights=DEFAULT_HEIGHT, object_ids=-1)
+        if self.reach_prior:
+            rows = reachable_first(rows)
         return finalize_rows(rows, self.max_grasps)
 
     # -- candidate families ----------------------------------------------------------------

@@ -38,7 +38,10 @@ tilt is what the UR3 cannot reach (docs/experiments/vertical-snap.md).
 ``collision_open_margin`` and ``collision_sweep`` make the cloud check's gripper open and come
 down as the executor's does (width + 2 cm, from 10 cm back) instead of GraspNet's (the
 grasp width, 5 cm); the first off, the other two GraspNet's by default
-(docs/experiments/executor-check.md).
+(docs/experiments/executor-check.md). ``reach_prior`` (off by default) ranks the rows whose
+fingertips the UR3 can reach straight down and lift from ahead of the rest, by the cell's
+reach model (``fgc_sim.policies.reach``, measured with the executor's pre-check): the
+clutter top-1 grasps on the pile's far objects were unliftable (docs/experiments/reach-radius.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -58,6 +61,7 @@ from fgc_sim.grasp.grasp_row import ROTATION, SCORE, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.gripper_check import clear_of_table
+from fgc_sim.policies.reach import reachable_first
 
 #: The shipped checkpoints (``policies/<name>/``): FGC-GraspNet and the GraspNet baseline on
 #: each label set, and the paper's "Ours (no depth)" ablation on HPM labels (for Table 1).
@@ -141,6 +145,7 @@ class NetworkPolicy(BasePolicy):
         collision_open_margin: float = 0.0,
         collision_sweep: float = 0.05,
         snap_vertical: float | None = None,
+        reach_prior: bool = False,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -169,6 +174,11 @@ class NetworkPolicy(BasePolicy):
         # Turn grasps at least this steep to straight down, about their centre, before the
         # collision check (the view grid has no vertical view; the tilts cost reach). Off here.
         self.snap_vertical = None if snap_vertical is None else float(snap_vertical)
+        # Rank grasps whose fingertips the UR3 can reach straight down (and lift from) ahead of
+        # the rest, by the cell's reach model (fgc_sim.policies.reach). Off here.
+        if not isinstance(reach_prior, bool):
+            raise ValueError(f"reach_prior is true or false; got {reach_prior!r}")
+        self.reach_prior = reach_prior
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -258,6 +268,8 @@ class NetworkPolicy(BasePolicy):
         rows = transform_rows(rows, cam_to_world) if len(rows) else rows
         if self.table_clearance is not None:
             rows = clear_of_table(rows, self.table_clearance, min_depth=MIN_CLEAR_DEPTH)
+        if self.reach_prior:
+            rows = reachable_first(rows)
         if len(rows) == 0:
             return empty_plan()
         return finalize_rows(rows)
@@ -321,6 +333,10 @@ _DECODE_STEPS: dict[str, tuple[dict[str, Any], str]] = {
         {"snap_vertical": SNAP_VERTICAL},
         "the -steep-deep-clear decode with the steep grasps turned to straight down about their centre",
     ),
+    "steep-deep-clear-vertical-reach": (
+        {"reach_prior": True},
+        "the -steep-deep-clear-vertical decode with the grasps the UR3 can reach and lift ranked first",
+    ),
 }
 
 
@@ -342,6 +358,7 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
     ),
     ("steep-deep-clear-vertical", _WIDE, "docs/experiments/vertical-snap.md, eval/hpm_vs_fcm_wide_vertical"),
+    ("steep-deep-clear-vertical-reach", _WIDE, "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_reach"),
 )
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
@@ -377,6 +394,8 @@ fgc_wide_hpm_steep_deep_clear = _variant_factory("fgc-wide-hpm-steep-deep-clear"
 fgc_wide_fcm_steep_deep_clear = _variant_factory("fgc-wide-fcm-steep-deep-clear")
 fgc_wide_hpm_steep_deep_clear_vertical = _variant_factory("fgc-wide-hpm-steep-deep-clear-vertical")
 fgc_wide_fcm_steep_deep_clear_vertical = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical")
+fgc_wide_hpm_steep_deep_clear_vertical_reach = _variant_factory("fgc-wide-hpm-steep-deep-clear-vertical-reach")
+fgc_wide_fcm_steep_deep_clear_vertical_reach = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical-reach")
 graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
 graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")
