@@ -42,6 +42,8 @@ grasp width, 5 cm); the first off, the other two GraspNet's by default
 fingertips the UR3 can reach straight down and lift from ahead of the rest, by the cell's
 reach model (``fgc_sim.policies.reach``, measured with the executor's pre-check): the
 clutter top-1 grasps on the pile's far objects were unliftable (docs/experiments/reach-radius.md).
+``cell_obstacles`` (off by default) adds the storage box's walls, which the workspace crop leaves
+out of the cloud, to the collision check (``fgc_sim.policies.cell_obstacles``; same page).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -60,6 +62,7 @@ import torch
 from fgc_sim.grasp.grasp_row import ROTATION, SCORE, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
+from fgc_sim.policies.cell_obstacles import cell_obstacle_points
 from fgc_sim.policies.gripper_check import clear_of_table
 from fgc_sim.policies.reach import reachable_first
 
@@ -146,6 +149,7 @@ class NetworkPolicy(BasePolicy):
         collision_sweep: float = 0.05,
         snap_vertical: float | None = None,
         reach_prior: bool = False,
+        cell_obstacles: bool = False,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -179,6 +183,11 @@ class NetworkPolicy(BasePolicy):
         if not isinstance(reach_prior, bool):
             raise ValueError(f"reach_prior is true or false; got {reach_prior!r}")
         self.reach_prior = reach_prior
+        # Add the cell's fixed obstacles beside the cropped cloud (the storage box's walls,
+        # fgc_sim.policies.cell_obstacles) to the collision check's cloud only. Off here.
+        if not isinstance(cell_obstacles, bool):
+            raise ValueError(f"cell_obstacles is true or false; got {cell_obstacles!r}")
+        self.obstacle_points = cell_obstacle_points() if cell_obstacles else None
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -253,7 +262,11 @@ class NetworkPolicy(BasePolicy):
             downward[turn] = 1.0
         if self.min_downward is not None:
             pooled, downward = pooled[downward >= self.min_downward], downward[downward >= self.min_downward]
-        cloud_t = torch.from_numpy(cloud)
+        check = cloud
+        if self.obstacle_points is not None:  # the network never sees them; the collision check does
+            walls = self.obstacle_points @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
+            check = np.concatenate([cloud, walls.astype(np.float32)])
+        cloud_t = torch.from_numpy(check)
         if self.prefer_downward is None:
             rows = filter_rows(pooled, cloud_t, self.decode_config)
         else:
@@ -337,6 +350,10 @@ _DECODE_STEPS: dict[str, tuple[dict[str, Any], str]] = {
         {"reach_prior": True},
         "the -steep-deep-clear-vertical decode with the grasps the UR3 can reach and lift ranked first",
     ),
+    "steep-deep-clear-vertical-reach-box": (
+        {"cell_obstacles": True},
+        "the -steep-deep-clear-vertical-reach decode with the storage box's walls in the collision check",
+    ),
 }
 
 
@@ -358,7 +375,16 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         "docs/experiments/executor-check.md, eval/hpm_vs_fcm_wide_clear, eval/hpm_vs_fcm_wide_clear_reachable",
     ),
     ("steep-deep-clear-vertical", _WIDE, "docs/experiments/vertical-snap.md, eval/hpm_vs_fcm_wide_vertical"),
-    ("steep-deep-clear-vertical-reach", _WIDE, "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_reach"),
+    (
+        "steep-deep-clear-vertical-reach",
+        _WIDE,
+        "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_reach_clutter, eval/hpm_vs_fcm_wide_reach_single",
+    ),
+    (
+        "steep-deep-clear-vertical-reach-box",
+        _WIDE,
+        "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_box_clutter",
+    ),
 )
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
@@ -396,6 +422,8 @@ fgc_wide_hpm_steep_deep_clear_vertical = _variant_factory("fgc-wide-hpm-steep-de
 fgc_wide_fcm_steep_deep_clear_vertical = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical")
 fgc_wide_hpm_steep_deep_clear_vertical_reach = _variant_factory("fgc-wide-hpm-steep-deep-clear-vertical-reach")
 fgc_wide_fcm_steep_deep_clear_vertical_reach = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical-reach")
+fgc_wide_hpm_steep_deep_clear_vertical_reach_box = _variant_factory("fgc-wide-hpm-steep-deep-clear-vertical-reach-box")
+fgc_wide_fcm_steep_deep_clear_vertical_reach_box = _variant_factory("fgc-wide-fcm-steep-deep-clear-vertical-reach-box")
 graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
 graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")

@@ -50,6 +50,12 @@ BUILTIN: dict[str, str] = {
     "fgc-wide-fcm-steep-deep-clear-vertical-reach": (
         "fgc_sim.policies.network:fgc_wide_fcm_steep_deep_clear_vertical_reach"
     ),
+    "fgc-wide-hpm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_hpm_steep_deep_clear_vertical_reach_box"
+    ),
+    "fgc-wide-fcm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_fcm_steep_deep_clear_vertical_reach_box"
+    ),
     # the GraspNet baseline by the fgc-wide-* recipe (its own head), plain and with that decode
     "graspnet-v2-hpm": "fgc_sim.policies.network:graspnet_v2_hpm",
     "graspnet-v2-fcm": "fgc_sim.policies.network:graspnet_v2_fcm",
