@@ -260,7 +260,7 @@ class GraspExecutor:
         above = np.eye(4)
         above[:3, :3] = self.scene.data.site_xmat[self._tcp].reshape(3, 3)
         above[:3, 3] = [box.center[0], box.center[1], box.wall_height + cfg.transport_clearance]
-        q_box, reason = self._ik(above, q_lift, "storage box")
+        q_box, reason = self.box_ik(above, q_lift, self.scene.data.site_xpos[self._tcp][:2])
         if reason:  # the box pose is fixed; a wrist orientation that cannot reach it is a miss
             outcome.reason, outcome.detail = Reason.MISSED_BOX, reason
             return outcome
@@ -274,6 +274,25 @@ class GraspExecutor:
         if not box.contains(pos):
             outcome.reason, outcome.detail = Reason.MISSED_BOX, f"released at {np.round(pos, 3).tolist()}"
         return outcome
+
+    def box_ik(self, above: np.ndarray, q_lift: np.ndarray, lift_xy: np.ndarray) -> tuple[np.ndarray, str]:
+        """Joint angles for the carry pose ``above`` the storage box, from the lifted configuration
+        ``q_lift`` whose TCP stands at ``lift_xy`` (world x, y): (q, "") or (best effort, why not).
+
+        Seeded first from ``q_lift`` (the nearby branch), then, if that fails, from ``q_lift``
+        with the base joint turned by the angle between the lifted TCP and the box about the
+        base axis. The differential IK alone stalls about 5 cm short on that long swing for
+        grasps near the base on the far side of the box (7-10 % of clutter rounds ended
+        "no IK for storage box" before 2026-12-23, docs/experiments/reach-radius.md); the
+        turned seed is the same arm pose swung towards the box, which a planner would try.
+        """
+        q_box, reason = self._ik(above, q_lift, "storage box")
+        if not reason:
+            return q_box, reason
+        turned = np.array(q_lift, dtype=float)
+        turned[0] += np.arctan2(above[1, 3], above[0, 3]) - np.arctan2(lift_xy[1], lift_xy[0])  # shoulder pan
+        q_turned, reason_turned = self._ik(above, turned, "storage box")
+        return (q_turned, "") if not reason_turned else (q_box, reason)
 
     # -- IK ----------------------------------------------------------------------------------
     def _ik(self, pose: np.ndarray, seed: np.ndarray, what: str) -> tuple[np.ndarray, str]:
