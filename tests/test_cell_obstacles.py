@@ -9,7 +9,7 @@ import pytest
 from fgc_sim.grasp.grasp_row import make_row
 from fgc_sim.nets.decode import DecodeConfig, collision_mask
 from fgc_sim.policies import registry
-from fgc_sim.policies.cell_obstacles import cell_obstacle_points
+from fgc_sim.policies.cell_obstacles import cell_obstacle_points, clear_of_obstacles
 from fgc_sim.sim.objects import load_object
 from fgc_sim.sim.scene import Scene
 from fgc_sim.sim.scene_config import load_scene_config
@@ -46,3 +46,17 @@ def test_a_grasp_opening_into_the_box_wall_collides_only_with_the_walls_added():
     assert registry.load("fgc-wide-hpm-steep-deep-clear-vertical-reach").obstacle_points is None
     with pytest.raises(ValueError, match="cell_obstacles"):
         registry.load("fgc-wide-hpm", cell_obstacles=1)
+
+
+def test_rows_that_touch_a_wall_only_at_the_executors_opening_are_dropped():
+    """Recorded presses of the +y wall (eval/hpm_vs_fcm_wide_box_more/walls_at_row_width): at the row's
+    width the fingers clear the wall, opened 2 cm wider as the executor opens them they touch it."""
+    approach, closing = np.array([0.0, 0.0, -1.0]), np.array([0.04, -1.0, 0.0]) / np.hypot(0.04, 1.0)
+    rotation = np.column_stack([approach, closing, np.cross(approach, closing)])
+    press = make_row(rotation, [0.175, -0.143, 0.039], 0.073, 0.035)
+    free = make_row(rotation, [0.30, 0.0, 0.039], 0.073, 0.035)
+    walls = cell_obstacle_points()
+    assert not collision_mask(press[None], walls, DecodeConfig(voxel_size=0.003))[0]  # the cloud check's geometry
+    kept = clear_of_obstacles(np.stack([press, free]), walls)
+    np.testing.assert_array_equal(kept, free[None])
+    assert len(clear_of_obstacles(kept[:0], walls)) == 0

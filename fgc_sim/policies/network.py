@@ -43,7 +43,8 @@ fingertips the UR3 can reach straight down and lift from ahead of the rest, by t
 reach model (``fgc_sim.policies.reach``, measured with the executor's pre-check): the
 clutter top-1 grasps on the pile's far objects were unliftable (docs/experiments/reach-radius.md).
 ``cell_obstacles`` (off by default) adds the storage box's walls, which the workspace crop leaves
-out of the cloud, to the collision check (``fgc_sim.policies.cell_obstacles``; same page).
+out of the cloud, to the collision check, and drops the rows whose gripper would touch them as
+the executor opens and lowers it (``fgc_sim.policies.cell_obstacles``; same page).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -62,7 +63,7 @@ import torch
 from fgc_sim.grasp.grasp_row import ROTATION, SCORE, transform_rows
 from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
-from fgc_sim.policies.cell_obstacles import cell_obstacle_points
+from fgc_sim.policies.cell_obstacles import cell_obstacle_points, clear_of_obstacles
 from fgc_sim.policies.gripper_check import clear_of_table
 from fgc_sim.policies.reach import reachable_first
 
@@ -184,7 +185,8 @@ class NetworkPolicy(BasePolicy):
             raise ValueError(f"reach_prior is true or false; got {reach_prior!r}")
         self.reach_prior = reach_prior
         # Add the cell's fixed obstacles beside the cropped cloud (the storage box's walls,
-        # fgc_sim.policies.cell_obstacles) to the collision check's cloud only. Off here.
+        # fgc_sim.policies.cell_obstacles) to the collision check's cloud, and drop the rows that
+        # touch them with the gripper opened and lowered as the executor moves it. Off here.
         if not isinstance(cell_obstacles, bool):
             raise ValueError(f"cell_obstacles is true or false; got {cell_obstacles!r}")
         self.obstacle_points = cell_obstacle_points() if cell_obstacles else None
@@ -281,6 +283,8 @@ class NetworkPolicy(BasePolicy):
         rows = transform_rows(rows, cam_to_world) if len(rows) else rows
         if self.table_clearance is not None:
             rows = clear_of_table(rows, self.table_clearance, min_depth=MIN_CLEAR_DEPTH)
+        if self.obstacle_points is not None:
+            rows = clear_of_obstacles(rows, self.obstacle_points)
         if self.reach_prior:
             rows = reachable_first(rows)
         if len(rows) == 0:
@@ -352,7 +356,7 @@ _DECODE_STEPS: dict[str, tuple[dict[str, Any], str]] = {
     ),
     "steep-deep-clear-vertical-reach-box": (
         {"cell_obstacles": True},
-        "the -steep-deep-clear-vertical-reach decode with the storage box's walls in the collision check",
+        "the -steep-deep-clear-vertical-reach decode with the storage box's walls in the collision check (as executed)",
     ),
 }
 
