@@ -387,7 +387,8 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
     (
         "steep-deep-clear-vertical-reach-box",
         _WIDE,
-        "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_box_clutter",
+        "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_box_clutter, eval/hpm_vs_fcm_wide_box_more, "
+        "eval/hpm_vs_fcm_wide_box_single",
     ),
 )
 
