@@ -24,3 +24,20 @@ def ycb_sample() -> Path:
     if not YCB_SAMPLE.is_dir():
         pytest.skip(f"YCB sample meshes not found at {YCB_SAMPLE}")
     return YCB_SAMPLE
+
+
+@pytest.fixture(scope="module")
+def cell_executor():
+    """A ``GraspExecutor`` in the clutter cell (storage box included) with one settled object,
+    uncertainty off: for robot-only checks (``precheck``, the carry's IK) that need no pile."""
+    import numpy as np
+
+    from fgc_sim.control.executor import OBSERVE_QPOS, GraspExecutor
+    from fgc_sim.sim.objects import load_object
+    from fgc_sim.sim.scene import Scene
+    from fgc_sim.sim.scene_config import load_scene_config, with_overrides
+
+    scene = Scene(with_overrides(load_scene_config("clutter-1"), uncertainty="none"), [load_object(58)])
+    scene.reset(OBSERVE_QPOS)
+    scene.drop_objects(np.random.default_rng(0))
+    return GraspExecutor(scene)

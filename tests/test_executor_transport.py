@@ -5,19 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgc_sim.control.executor import OBSERVE_QPOS, GraspExecutor
+from fgc_sim.control.executor import GraspExecutor
 from fgc_sim.grasp.grasp_row import make_row, parse_row
-from fgc_sim.sim.objects import load_object
-from fgc_sim.sim.scene import Scene
-from fgc_sim.sim.scene_config import load_scene_config, with_overrides
-
-
-@pytest.fixture(scope="module")
-def executor() -> GraspExecutor:
-    scene = Scene(with_overrides(load_scene_config("clutter-1"), uncertainty="none"), [load_object(58)])
-    scene.reset(OBSERVE_QPOS)
-    scene.drop_objects(np.random.default_rng(0))
-    return GraspExecutor(scene)
 
 
 def lifted(executor: GraspExecutor, x: float, y: float, z: float, yaw_deg: float) -> tuple[np.ndarray, np.ndarray]:
@@ -40,18 +29,18 @@ def lifted(executor: GraspExecutor, x: float, y: float, z: float, yaw_deg: float
 @pytest.mark.parametrize(
     "grasp", [(0.181, 0.037, 0.045, -142.0), (0.171, 0.093, 0.066, 93.0), (0.19, 0.049, 0.035, 53.0)]
 )
-def test_the_carry_to_the_box_is_solved_where_the_lift_seed_alone_stalls(executor: GraspExecutor, grasp):
-    above, q_lift = lifted(executor, *grasp)
-    _, plain = executor._ik(above, q_lift, "storage box")
+def test_the_carry_to_the_box_is_solved_where_the_lift_seed_alone_stalls(cell_executor: GraspExecutor, grasp):
+    above, q_lift = lifted(cell_executor, *grasp)
+    _, plain = cell_executor._ik(above, q_lift, "storage box")
     assert plain.startswith("no IK for storage box")
-    q_box, reason = executor.box_ik(above, q_lift, np.array(grasp[:2]))
+    q_box, reason = cell_executor.box_ik(above, q_lift, np.array(grasp[:2]))
     assert reason == "", reason
-    assert executor._ik(above, q_box, "storage box")[1] == ""  # the answer is a solution of the carry pose
+    assert cell_executor._ik(above, q_box, "storage box")[1] == ""  # the answer is a solution of the carry pose
 
 
-def test_the_lift_seed_is_kept_where_it_suffices(executor: GraspExecutor):
-    above, q_lift = lifted(executor, 0.28, 0.0, 0.04, 0.0)
-    q_plain, plain = executor._ik(above, q_lift, "storage box")
-    q_box, reason = executor.box_ik(above, q_lift, np.array([0.28, 0.0]))
+def test_the_lift_seed_is_kept_where_it_suffices(cell_executor: GraspExecutor):
+    above, q_lift = lifted(cell_executor, 0.28, 0.0, 0.04, 0.0)
+    q_plain, plain = cell_executor._ik(above, q_lift, "storage box")
+    q_box, reason = cell_executor.box_ik(above, q_lift, np.array([0.28, 0.0]))
     assert plain == reason == ""
     np.testing.assert_array_equal(q_box, q_plain)

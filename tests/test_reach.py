@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgc_sim.control.executor import OBSERVE_QPOS, GraspExecutor
+from fgc_sim.control.executor import GraspExecutor
 from fgc_sim.grasp.grasp_row import SCORE, TRANSLATION, make_row
 from fgc_sim.policies.base import finalize_rows
 from fgc_sim.policies.reach import UR3_STRAIGHT_DOWN, StraightDownReach, reachable_first
-from fgc_sim.sim.objects import load_object
-from fgc_sim.sim.scene import Scene
-from fgc_sim.sim.scene_config import load_scene_config, with_overrides
 
 DOWN = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # approach -z, closing +y
 
@@ -23,24 +20,16 @@ def straight_down(r: float, azimuth_deg: float, tip_z: float, depth: float = 0.0
     return make_row(DOWN, centre, 0.05, depth, score)
 
 
-@pytest.fixture(scope="module")
-def executor() -> GraspExecutor:
-    scene = Scene(with_overrides(load_scene_config("single"), uncertainty="none"), [load_object(58)])
-    scene.reset(OBSERVE_QPOS)
-    scene.drop_objects(np.random.default_rng(0))
-    return GraspExecutor(scene)
-
-
 @pytest.mark.parametrize("tip_z", [0.01, 0.05, 0.08])
 @pytest.mark.parametrize("azimuth", [-20.0, 0.0, 25.0])
-def test_reach_model_agrees_with_the_executor_precheck(executor: GraspExecutor, tip_z: float, azimuth: float):
+def test_reach_model_agrees_with_the_executor_precheck(cell_executor: GraspExecutor, tip_z: float, azimuth: float):
     """1 cm inside the model's boundary the executor can run the grasp and its lift; 1.5 cm outside it cannot."""
     model = UR3_STRAIGHT_DOWN
     far = model.far_at_table - model.far_slope * tip_z
     for r, expect in ((far - 0.01, True), (far + 0.015, False), (model.near + 0.01, True), (model.near - 0.015, False)):
         row = straight_down(r, azimuth, tip_z)
         assert model.reachable(row[None])[0] == expect
-        reason = executor.precheck(row)
+        reason = cell_executor.precheck(row)
         assert (reason == "") == expect, f"r {r:.3f} m, tip {tip_z} m, azimuth {azimuth}: {reason or 'passes'}"
 
 
