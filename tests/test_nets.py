@@ -927,3 +927,39 @@ def test_compiled_dense_layers_give_the_eager_loss_and_gradients():
             assert (compiled_grads[n] - eager_grads[n]).norm() < 0.05 * g, n
     net.uncompile_dense()
     assert torch.allclose(loss_and_grads()[0], eager_loss, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_compiled_training_follows_the_batchnorm_schedule_without_recompiling():
+    """The training schedule changes every BatchNorm's momentum at every step. Compiled code
+    must not recompile for it (it did: each BatchNorm at each step, until Dynamo's limit sent
+    it back to eager and a compiled run was slower than an eager one), and its running
+    statistics must follow the schedule as eager code's do."""
+    import copy
+
+    from torch._dynamo.utils import counters
+
+    from fgc_sim.training.schedule import StepSchedule, batchnorm_layers
+
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    torch.manual_seed(0)
+    eager = build_model(_cfg("fgc", False, "cpu", num_points=1024)).train()
+    compiled = copy.deepcopy(eager)
+    compiled.compile_dense()
+    pts = torch.from_numpy(sc.cloud)[None].repeat(2, 1, 1)
+    schedule = StepSchedule(total_steps=4)
+    counters.clear()
+    graphs = []
+    for step in range(4):
+        for net in (eager, compiled):
+            schedule.apply(net, torch.optim.SGD(net.parameters(), lr=0.0), step)
+            torch.manual_seed(step)
+            compute_loss(net(pts, labels=[sc.labels, sc.labels]))[0].backward()
+        graphs.append(counters["stats"]["unique_graphs"])
+    assert graphs[1:] == graphs[:1] * 3, f"graphs compiled after each step: {graphs}"
+    assert len({m.momentum for m in batchnorm_layers(compiled)}) == 1
+    for a, b in zip(batchnorm_layers(eager), batchnorm_layers(compiled)):
+        assert int(a.num_batches_tracked) == int(b.num_batches_tracked) == 4
+        torch.testing.assert_close(b.running_mean, a.running_mean, rtol=1e-3, atol=1e-4)
+        torch.testing.assert_close(b.running_var, a.running_var, rtol=1e-3, atol=1e-4)
+    assert set(compiled.state_dict()) == set(eager.state_dict())  # the momentum tensor is not saved

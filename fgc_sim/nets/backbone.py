@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -64,15 +65,56 @@ class PointwiseConv(nn.Module):
 
 
 class PointwiseBN(nn.BatchNorm1d):
-    """BatchNorm over the channel axis of ``(B, C, ...)`` (any number of trailing axes)."""
+    """BatchNorm over the channel axis of ``(B, C, ...)`` (any number of trailing axes).
+
+    The momentum is mirrored in a tensor (``momentum_tensor``, not saved) that compiled code
+    reads instead of the float. Why: ``torch.compile`` guards on a float attribute's value,
+    and the training schedule (``fgc_sim.training.schedule``) changes the momentum every
+    step, so every BatchNorm recompiled at every step until Dynamo's recompile limit sent it
+    back to eager (a compiled ``fgc-sim-train`` ran slower than an eager one). Compiled
+    training-mode code therefore normalises with the batch statistics and updates the
+    running ones itself, with the update ``F.batch_norm`` makes; eager code runs
+    ``nn.BatchNorm1d`` unchanged.
+    """
+
+    def __init__(self, num_features: int, **kwargs: Any):
+        super().__init__(num_features, **kwargs)
+        momentum = self.momentum
+        self.register_buffer("momentum_tensor", torch.tensor(0.0 if momentum is None else momentum), persistent=False)
+
+    @property  # type: ignore[override]
+    def momentum(self) -> float | None:
+        return self.__dict__["_momentum"]
+
+    @momentum.setter
+    def momentum(self, value: float | None) -> None:
+        self.__dict__["_momentum"] = value
+        self.__dict__["_cumulative"] = value is None  # a bool: compiled code guards on it, rarely changed
+        tensor = self.__dict__.get("_buffers", {}).get("momentum_tensor")
+        if tensor is not None:
+            tensor.fill_(0.0 if value is None else value)
+
+    def _normalise(self, x: Tensor) -> Tensor:
+        """BatchNorm of ``(N, C)`` or ``(N, C, L)``."""
+        if not (self.training and self.track_running_stats and torch.compiler.is_compiling()):
+            return super().forward(x)
+        assert self.running_mean is not None and self.running_var is not None and self.num_batches_tracked is not None
+        y = F.batch_norm(x, None, None, self.weight, self.bias, True, 0.0, self.eps)
+        with torch.no_grad():
+            self.num_batches_tracked.add_(1)
+            factor = 1.0 / self.num_batches_tracked if self.__dict__["_cumulative"] else self.momentum_tensor
+            dims = [0, *range(2, x.dim())]
+            self.running_mean.lerp_(x.mean(dims), factor)
+            self.running_var.lerp_(x.var(dims, correction=1), factor)
+        return y
 
     def forward(self, x: Tensor) -> Tensor:
         b, c = x.shape[:2]
-        return super().forward(x.reshape(b, c, -1)).reshape(x.shape)
+        return self._normalise(x.reshape(b, c, -1)).reshape(x.shape)
 
     def forward_last(self, x: Tensor) -> Tensor:
         """The same normalisation on channel-last input ``(..., C)``."""
-        return super().forward(x.reshape(-1, x.shape[-1])).reshape(x.shape)
+        return self._normalise(x.reshape(-1, x.shape[-1])).reshape(x.shape)
 
 
 def shared_mlp(channels: Sequence[int], last_act: bool = True) -> nn.Sequential:
