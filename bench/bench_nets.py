@@ -172,10 +172,19 @@ def _legacy_labels(views, index: int, epoch: int):
 
 
 def _samples_per_s(net, batch, loss_cfg, steps: int, warm_epochs: int) -> float:
-    """Train ``net`` on ``batch(i, epoch)`` for ``warm_epochs`` x ``steps`` untimed steps, then time ``steps``."""
+    """Train ``net`` on ``batch(i, epoch)`` for ``warm_epochs`` x ``steps`` untimed steps, then time ``steps``.
+
+    Each step first applies the lr / BatchNorm-momentum schedule, as ``fgc-sim-train`` does: the
+    momentum changes at every step, and a compiled network that recompiles for it (as one did)
+    must show it here.
+    """
+    from fgc_sim.training.schedule import StepSchedule
+
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    schedule = StepSchedule(total_steps=(warm_epochs + 1) * steps)
 
     def step(i: int, epoch: int) -> None:
+        schedule.apply(net, opt, epoch * steps + i)
         points, labels, nbrs = batch(i, epoch)
         end = net(points, labels, teacher_views=0.5, neighbourhoods=nbrs)
         loss, _ = compute_loss(end, loss_cfg)

@@ -82,7 +82,9 @@ class PointwiseBN(nn.BatchNorm1d):
         momentum = self.momentum
         self.register_buffer("momentum_tensor", torch.tensor(0.0 if momentum is None else momentum), persistent=False)
 
-    @property  # type: ignore[override]
+    momentum_tensor: Tensor
+
+    @property
     def momentum(self) -> float | None:
         return self.__dict__["_momentum"]
 
