@@ -125,7 +125,8 @@ def render(results: dict, metric: str, commands: dict[str, str], scoring: str = 
     lines += [
         "",
         "The paper's rows here: Fang et al. = `graspnet-hpm` / `graspnet-fcm` (the GraspNet baseline), "
-        "Ours (no depth) = `fgc-nodepth-hpm`, Ours = `fgc-hpm` / `fgc-fcm`.",
+        "Ours (no depth) = `fgc-nodepth-hpm`, Ours = `fgc-hpm` / `fgc-fcm`; by the current training recipe "
+        "`graspnet-v2-*`, `fgc-wide-nodepth-hpm` and `fgc-wide-*`.",
     ]
     views = {s: next(iter(results.values()))[s]["views"] for s in SPLITS} if results else {}
     lines += ["", f"Views per split: {views}. AP in percent; protocol in docs/protocol.md.", ""]

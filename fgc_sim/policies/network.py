@@ -74,6 +74,7 @@ from fgc_sim.policies.reach import reachable_first
 #: ``fgc-wide-*``: the recipe with template-frame training crops and a wider RD-head
 #: (docs/experiments/memorisation.md, "Which head costs the mAP"). ``graspnet-v2-*``: the GraspNet
 #: baseline trained by the same recipe (its preset head; ``--wide-head`` widens FGC's only).
+#: ``fgc-wide-nodepth-hpm``: the "Ours (no depth)" ablation by the ``fgc-wide-*`` recipe.
 SHIPPED = (
     "fgc-hpm",
     "fgc-fcm",
@@ -88,6 +89,7 @@ SHIPPED = (
     "fgc-wide-fcm",
     "graspnet-v2-hpm",
     "graspnet-v2-fcm",
+    "fgc-wide-nodepth-hpm",
 )
 
 
@@ -390,6 +392,7 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         "docs/experiments/reach-radius.md, eval/hpm_vs_fcm_wide_box_clutter, eval/hpm_vs_fcm_wide_box_more, "
         "eval/hpm_vs_fcm_wide_box_single",
     ),
+    ("steep-deep-clear-vertical-reach-box", ("fgc-wide-nodepth-hpm",), "eval/nodepth_wide_single"),
 )
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
@@ -433,3 +436,7 @@ graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
 graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")
 graspnet_v2_fcm_steep_deep = _variant_factory("graspnet-v2-fcm-steep-deep")
+fgc_wide_nodepth_hpm = _shipped_factory("fgc-wide-nodepth-hpm")
+fgc_wide_nodepth_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "fgc-wide-nodepth-hpm-steep-deep-clear-vertical-reach-box"
+)
