@@ -37,7 +37,7 @@ key                    shape             meaning
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, cast
 
 import torch
@@ -213,17 +213,18 @@ class GraspNetwork(nn.Module):
         """
         import torch._dynamo.config as dynamo_config
 
-        # Dynamo caches compiled code per Python function, not per module: every block is a
-        # recompile of the same ``call`` below, and past the default limit of 8 the rest would
-        # silently run eager.
+        # ``m.compile()`` compiles each leaf layer (``PointwiseConv``, ``PointwiseBN``) as its own
+        # graph: Dynamo skips ``nn.Module``'s call code. One graph per block through a function
+        # of this file was measured slower on the CPU (7.45 against 9.50 eager samples/s at
+        # ``cpu``, one thread; docs/results.md "Speed"), so the layers stay separate. Dynamo
+        # caches compiled code per Python function, not per module: every instance of a layer
+        # class is a recompile of the same ``forward``, and past the limit the rest would
+        # silently run eager, so the limit counts every layer (train, no-grad and eval variants).
         modules = list(self.dense_modules())
-        dynamo_config.recompile_limit = max(dynamo_config.recompile_limit, 4 * len(modules) + 8)
+        layers = sum(1 for m in modules for _ in m.modules())
+        dynamo_config.recompile_limit = max(dynamo_config.recompile_limit, 4 * layers + 8)
         for m in modules:
-            # Not ``m.compile()``: Dynamo skips ``nn.Module``'s own call code, so that compiles each
-            # leaf layer as its own graph (nothing fused, ReLU eager); a call from this file is
-            # traced through the whole block. ``_compiled_call_impl`` is where ``m.compile()``
-            # puts its result too, so parameter names and ``uncompile_dense`` stay as they were.
-            m._compiled_call_impl = _compiled_call(m)
+            m.compile(dynamic=False)
         att = self.crop.attention
         if att is not None:
             # deliberate: an instance attribute shadows the method (uncompile_dense deletes it)
@@ -256,15 +257,6 @@ class GraspNetwork(nn.Module):
     def checkpoint(self, **extra: Any) -> dict[str, Any]:
         """A ``torch.save``-able dict: config, weights and ``extra``."""
         return {"config": self.cfg.to_dict(), "state_dict": self.state_dict(), **extra}
-
-
-def _compiled_call(module: nn.Module) -> Callable[..., Any]:
-    """``module``'s call, compiled as one graph for fixed shapes."""
-
-    def call(*args: Any, **kwargs: Any) -> Any:
-        return module._call_impl(*args, **kwargs)
-
-    return torch.compile(call, dynamic=False)
 
 
 def build_model(cfg: NetConfig) -> GraspNetwork:
