@@ -3,6 +3,8 @@
     python bench/bench_memorisation.py                                  # every variant, 800 steps each
     python bench/bench_memorisation.py --variants "+ D435 depth noise" --steps 3000   # one variant
     python bench/bench_memorisation.py --checkpoint runs/x/model.pt     # score an existing run instead
+    python bench/bench_memorisation.py --variants "+ template-frame crops, wide RD-head (fgc-wide-*)" \
+        --steps 10000 --curve 1000 --set compile=true               # learning curve: mAP against steps
 
 A correctly wired GraspNet-style pipeline fits a handful of training views almost to their
 labels. This benchmark builds (once) a 16-view training set (``fgc-sim-dataset --splits
@@ -129,7 +131,16 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--tag", default="", help="suffix of the run folders (keeps runs with --set apart)")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    ap.add_argument(
+        "--curve",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also snapshot each run every N steps and print / plot its mesh mAP against steps (curve.png in the run)",
+    )
     args = ap.parse_args(argv)
+    if args.curve < 0:
+        ap.error(f"--curve counts steps between snapshots (0: no curve), got {args.curve}")
     for name in args.variants:
         if name not in VARIANTS:
             ap.error(f"no variant {name!r}; variants: {', '.join(VARIANTS)}")
@@ -153,6 +164,8 @@ def main(argv: list[str] | None = None) -> None:
     for name in args.variants:
         try:
             cfg = replace(variant_config(name, args.data, args.steps, args.threads), **extra)
+            if args.curve:
+                cfg = replace(cfg, snapshot_every=args.curve)
         except (TypeError, ValueError) as exc:
             ap.error(f"--set: {exc}")
         slug = name.strip("+ ").split(" (")[0].replace(" ", "_").replace(",", "").replace("/", "-")
@@ -170,6 +183,8 @@ def main(argv: list[str] | None = None) -> None:
         for choice in ("classified", "score"):
             row[f"mAP_{choice}"] = mesh_map(NetworkPolicy(run / "model.pt", cell_choice=choice), args.data, args.draws)
         row.update(fit_checks(run, cfg))
+        if args.curve:
+            row["curve"] = learning_curve(run, args.data, summary["steps"], args.curve, rows[0]["mAP"], rows[1]["mAP"])
         rows.append(row)
         print(
             f"{name}: mAP {row['mAP_classified']:.2f} (classified cell) / {row['mAP_score']:.2f} (best-scored cell); "
@@ -188,6 +203,60 @@ def main(argv: list[str] | None = None) -> None:
     print_table(rows, args.steps)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+def learning_curve(run: Path, data: Path, steps: int, every: int, ceiling_map: float, heuristic_map: float) -> list:
+    """Mesh mAP (classified cell, one draw) of each snapshot of ``run`` and of its ``model.pt``;
+    printed as a table and plotted beside the training loss (``run/curve.png``).
+
+    The snapshots carry the BatchNorm statistics as training left them; ``model.pt`` has them
+    re-estimated (``bn_recalibration``), so the last two points also show what that is worth.
+    """
+    from fgc_sim.training.trainer import snapshot_path
+
+    points = []
+    for step in range(every, steps + 1, every):
+        path = snapshot_path(run, step)
+        points.append({"step": step, "mAP": mesh_map(NetworkPolicy(path), data), "bn": "as trained"})
+    points.append({"step": steps, "mAP": mesh_map(NetworkPolicy(run / "model.pt"), data), "bn": "re-estimated"})
+    print(f"\n{run.name}: mesh mAP on the 16 training views against steps (classified cell, one draw)\n")
+    print("| step | mAP | BatchNorm statistics |\n|---:|---:|---|")
+    for p in points:
+        print(f"| {p['step']} | {p['mAP']:.2f} | {p['bn']} |")
+    plot_curve(run, points, ceiling_map, heuristic_map)
+    return points
+
+
+def plot_curve(run: Path, points: list[dict], ceiling_map: float, heuristic_map: float) -> None:
+    """``run/curve.png``: mAP of the snapshots against steps over the loss of ``run/loss.csv``."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(run / "loss.csv", newline="") as fh:
+        log = [(int(r["step"]), float(r["loss"])) for r in csv.DictReader(fh)]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    trained = [p for p in points if p["bn"] == "as trained"]
+    ax.plot([p["step"] for p in trained], [p["mAP"] for p in trained], "o-", label="mesh mAP (snapshots)")
+    ax.plot([points[-1]["step"]], [points[-1]["mAP"]], "s", label="mesh mAP (model.pt, BN re-estimated)")
+    ax.axhline(ceiling_map, ls="--", c="grey", label=f"label ceiling {ceiling_map:.1f}")
+    ax.axhline(heuristic_map, ls=":", c="grey", label=f"antipodal heuristic {heuristic_map:.1f}")
+    ax.axhline(65, ls="-.", c="red", lw=0.8, label="issue 18 goal 65")
+    ax.set_xlabel("optimiser step")
+    ax.set_ylabel("mesh mAP on the 16 training views (%)")
+    ax.set_ylim(0, 100)
+    twin = ax.twinx()
+    k = max(1, len(log) // 400)  # thin the per-step log for the plot
+    twin.plot([s for s, _ in log[::k]], [v for _, v in log[::k]], c="tab:green", alpha=0.35, lw=0.8)
+    twin.set_ylabel("training loss", color="tab:green")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"{run.name}: memorisation learning curve")
+    fig.tight_layout()
+    fig.savefig(run / "curve.png", dpi=120)
+    plt.close(fig)
 
 
 def print_table(rows: list[dict], steps: int) -> None:

@@ -401,6 +401,31 @@ def test_step_schedule_follows_the_run_length_not_the_epoch():
     assert StepSchedule(total_steps=100).bn_momentum_at(99) == pytest.approx(0.01)
 
 
+def test_snapshots_are_the_weights_along_the_run_and_change_nothing(tiny_data: Path, tmp_path: Path):
+    """``snapshot_every`` writes policy-loadable checkpoints every N steps; the run they come from
+    trains exactly as one without them, and resumes under another ``snapshot_every``."""
+    from fgc_sim.training.trainer import snapshot_path
+
+    cfg = TrainConfig(data=str(tiny_data), steps=4, threads=1)
+    train(cfg, tmp_path / "plain", progress=False)
+    train(TrainConfig(**{**asdict(cfg), "snapshot_every": 2}), tmp_path / "snap", progress=False)
+    assert sorted(p.name for p in (tmp_path / "snap" / "snapshots").iterdir()) == ["step_0000002.pt", "step_0000004.pt"]
+    final = load_checkpoint(str(tmp_path / "plain" / "model.pt")).state_dict()
+    for key, value in load_checkpoint(str(tmp_path / "snap" / "model.pt")).state_dict().items():
+        torch.testing.assert_close(value, final[key], rtol=0, atol=0)  # snapshots do not touch training
+    last = load_checkpoint(str(snapshot_path(tmp_path / "snap", 4))).state_dict()
+    for key, value in last.items():  # no bn_recalibration: the last snapshot is model.pt's weights
+        torch.testing.assert_close(value, final[key], rtol=0, atol=0)
+    first = load_checkpoint(str(snapshot_path(tmp_path / "snap", 2))).state_dict()
+    assert any(not torch.equal(first[k], last[k]) for k in last)
+    assert NetworkPolicy(snapshot_path(tmp_path / "snap", 2)).model.cfg.preset == "cpu"
+    # a run resumes under another snapshot_every (it changes what is written, not what is trained)
+    more = train(TrainConfig(**{**asdict(cfg), "snapshot_every": 3}), tmp_path / "snap", progress=False)
+    assert more["steps"] == 4
+    with pytest.raises(ValueError, match="snapshot_every"):
+        TrainConfig(data=str(tiny_data), snapshot_every=-1)
+
+
 def test_saved_batchnorm_statistics_equal_a_fresh_estimate_on_training_batches(tiny_data: Path, tmp_path: Path):
     """model.pt's running mean / variance are the average batch statistics of the recalibration batches."""
     from fgc_sim.training.data import ShardViews

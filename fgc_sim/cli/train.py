@@ -60,6 +60,7 @@ FLAG_HELP: dict[str, str] = {
     "seed_sa1_skip": "give each seed its own SA1 feature (a skip into FP2) besides the 10 cm SA2 context",
     "wide_head": "cpu preset: a wider RD-head (32 points per crop, crop and operation MLPs 128-128)",
     "compile": "torch.compile the dense layers (falls back to eager where compiling fails)",
+    "snapshot_every": "also write snapshots/step_NNNNNNN.pt every this many steps, for learning curves (0: off)",
 }
 
 

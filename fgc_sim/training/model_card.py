@@ -204,8 +204,9 @@ def ship(
     return dest
 
 
-#: ``TrainConfig`` fields a reproduce line leaves out: where and how fast a run ran, not what it learned.
-MACHINE_FIELDS = ("max_minutes", "device", "threads", "data", "compile")
+#: ``TrainConfig`` fields a reproduce line leaves out: where and how fast a run ran and what it
+#: wrote on the way (snapshots), not what it learned.
+MACHINE_FIELDS = ("max_minutes", "device", "threads", "data", "compile", "snapshot_every")
 
 
 def train_command(tc: dict[str, Any], out: str, data: str = "data/sim") -> str:

@@ -123,6 +123,10 @@ class TrainConfig:
     wide_head: bool = False
     #: ``torch.compile`` the dense layers (``GraspNetwork.compile_dense``); eager when compiling fails.
     compile: bool = False
+    #: Also write ``snapshots/step_NNNNNNN.pt`` every this many steps (0: off): policy-loadable
+    #: checkpoints of the weights and BatchNorm statistics as they stand (not re-estimated), so a
+    #: run's mAP can be plotted against its steps (``bench/bench_memorisation.py --curve``).
+    snapshot_every: int = 0
 
     def __post_init__(self) -> None:
         if not (self.match_radius > 0 and math.isfinite(self.match_radius)):
@@ -147,6 +151,8 @@ class TrainConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
         if self.bn_recalibration < 0 or self.bank < 0:
             raise ValueError("bank and bn_recalibration count batches / subsamples: >= 0")
+        if self.snapshot_every < 0:
+            raise ValueError(f"snapshot_every counts steps (0: no snapshots), got {self.snapshot_every!r}")
         if self.wide_head and (self.preset != "cpu" or self.model != "fgc"):
             raise ValueError("wide_head widens the cpu preset's FGC-GraspNet head; the paper preset is already wide")
 
@@ -294,8 +300,7 @@ def _train(
     distributed.barrier(ranks)  # rank 0 made the folder; nobody reads last.pt while it is written
     if resume and last.exists():
         ckpt = torch.load(last, map_location=device, weights_only=False)
-        stored = ckpt["train_config"]
-        if stored != asdict(cfg) | {"max_minutes": stored.get("max_minutes"), "threads": stored.get("threads")}:
+        if _training_settings(ckpt["train_config"]) != _training_settings(asdict(cfg)):
             raise ValueError(f"{last} was trained with a different configuration; use another --out")
         model.load_state_dict(ckpt["state_dict"])
         optimizer.load_state_dict(ckpt["optimizer"])
@@ -345,6 +350,8 @@ def _train(
             loss, stats = _loss_and_gradients(*args)
         optimizer.step()
         state.step += 1
+        if cfg.snapshot_every and state.step % cfg.snapshot_every == 0 and ranks.main:
+            _save_snapshot(out, model, cfg, state.step)
         mean_loss = distributed.mean_over_ranks(float(loss.detach()), ranks, device)
         row = {"epoch": epoch, "step": state.step, "lr": schedule.lr_at(state.step - 1), "loss": mean_loss}
         rows.append(row | {k: v for k, v in stats.items() if v is not None and k != "loss"})
@@ -456,6 +463,28 @@ def recalibrate(model: GraspNetwork, maker: BatchMaker, cfg: TrainConfig, num_vi
 
     batches = recalibration_batches(cfg, num_views, count)
     return recalibrate_batchnorm(model, [forward(b, e, k) for k, (b, e) in enumerate(batches)])
+
+
+#: ``TrainConfig`` fields that change how a run is carried out, not what it trains: a run may
+#: resume under other values of these.
+RUN_ONLY_FIELDS = ("max_minutes", "threads", "snapshot_every")
+
+
+def _training_settings(train_config: dict[str, Any]) -> dict[str, Any]:
+    """A stored or current ``TrainConfig`` as a dict without ``RUN_ONLY_FIELDS``, for the resume check."""
+    return {k: v for k, v in train_config.items() if k not in RUN_ONLY_FIELDS}
+
+
+def snapshot_path(out: Path, step: int) -> Path:
+    """Where ``TrainConfig.snapshot_every`` writes the snapshot of ``step``."""
+    return out / "snapshots" / f"step_{step:07d}.pt"
+
+
+def _save_snapshot(out: Path, model: GraspNetwork, cfg: TrainConfig, step: int) -> None:
+    path = snapshot_path(out, step)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ckpt = model.checkpoint(train_config=asdict(cfg), summary={"steps": step, "snapshot": True})
+    atomic_write(path, lambda p: torch.save(ckpt, p))
 
 
 def _save_last(path: Path, model: GraspNetwork, optimizer, cfg: TrainConfig, state: TrainState) -> None:
