@@ -253,3 +253,21 @@ def test_merge_puts_earlier_runs_side_by_side(tiny_run, tmp_path, capsys):
     _run(third, "--seed", "4", "--protocol", "single", policy=_policy("random"))
     assert cli.main(["--merge", str(tiny_run), str(third), "--out", str(tmp_path / "bad")]) == 2
     assert "setting" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_merge_keeps_the_protocols_every_run_ran(tiny_run, tmp_path, capsys):
+    """A single-object run merges with the single-object half of a run of both protocols; runs
+    that share no protocol are refused before anything is written."""
+    single = tmp_path / "single"
+    _run(single, "--seed", "3", "--protocol", "single", policy=_policy("random"))
+    out = tmp_path / "merged"
+    assert cli.main(["--merge", str(tiny_run), str(single), "--out", str(out)]) == 0
+    merged, both = load(out / "results.json"), load(tiny_run / "results.json")
+    assert merged["config"]["protocols"] == ["single"] and "clutter" not in merged["config"]
+    assert all("clutter" not in p for p in merged["policies"])
+    assert merged["policies"][0]["single"] == both["policies"][0]["single"]  # the single half, untouched
+    assert (out / "table_single.md").is_file() and not (out / "table_clutter.md").exists()
+    clutter = tmp_path / "clutter"
+    _run(clutter, "--seed", "3", "--protocol", "clutter", policy=_policy("random"))
+    assert cli.main(["--merge", str(single), str(clutter), "--out", str(tmp_path / "none")]) == 2
+    assert "share no protocol" in capsys.readouterr().err and not (tmp_path / "none").exists()

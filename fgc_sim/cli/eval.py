@@ -216,7 +216,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="DIR",
         help="run nothing: write side-by-side tables (into --out) of the policies in these "
-        "earlier output folders, which must share every protocol setting",
+        "earlier output folders, which must share every protocol setting (the protocols all of them ran are kept)",
     )
     return p
 

@@ -116,13 +116,24 @@ def merge(parts: list[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
     ``parts`` are ``(source, results)`` pairs. Why a check: rows of one table must come from
     the same protocol, so every setting except the policy list (seed, strictness, objects,
     attempts, scenes, episode) has to agree; a mismatch raises naming the source and the
-    setting. A policy label that appears twice keeps its first occurrence.
+    setting. The merge holds the protocols every run ran (a single-object run merges with the
+    single-object half of a run of both), and raises when the runs share none. A policy label
+    that appears twice keeps its first occurrence.
     """
+    from fgc_sim.evaluation.config import PROTOCOLS
+
     if not parts:
         raise ValueError("nothing to merge")
     first_source, first = parts[0]
-    keys = [k for k in first["config"] if k != "policies"]
-    config = {**first["config"], "policies": []}
+    common = [p for p in first["config"]["protocols"] if all(p in res["config"]["protocols"] for _, res in parts)]
+    if not common:
+        ran = "; ".join(f"{source}: {', '.join(res['config']['protocols'])}" for source, res in parts)
+        raise ValueError(f"the runs share no protocol ({ran})")
+    dropped = set(PROTOCOLS) - set(common)
+    # objects_info describes the objects a run used (it differs between protocols): merged below
+    keys = [k for k in first["config"] if k not in {"policies", "protocols", "objects_info", *dropped}]
+    config = {k: v for k, v in first["config"].items() if k not in dropped}
+    config |= {"policies": [], "protocols": common, "objects_info": {}}
     out: dict[str, Any] = {"format": FORMAT, "partial": False, "config": config, "policies": []}
     seen: set[str] = set()
     for source, res in parts:
@@ -134,11 +145,15 @@ def merge(parts: list[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
                     f"{source}: setting {k!r} differs from {first_source}: "
                     f"{res['config'].get(k)!r} vs {first['config'].get(k)!r}"
                 )
+        for object_id, info in (res["config"].get("objects_info") or {}).items():
+            if config["objects_info"].setdefault(object_id, info) != info:
+                raise ValueError(f"{source}: object {object_id} differs from an earlier run's ({info!r})")
         out["partial"] = out["partial"] or bool(res.get("partial"))
         for spec, entry in zip(res["config"]["policies"], res["policies"]):
             if entry["label"] in seen:
                 continue
             seen.add(entry["label"])
             config["policies"].append(spec)
-            out["policies"].append(entry)
+            out["policies"].append({k: v for k, v in entry.items() if k not in dropped})
+    config["objects_info"] = config["objects_info"] or first["config"].get("objects_info")
     return out
