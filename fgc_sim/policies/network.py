@@ -393,6 +393,7 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         "eval/hpm_vs_fcm_wide_box_single",
     ),
     ("steep-deep-clear-vertical-reach-box", ("fgc-wide-nodepth-hpm",), "eval/nodepth_wide_single"),
+    ("steep-deep-clear-vertical-reach-box", ("graspnet-v2-hpm", "graspnet-v2-fcm"), "eval/graspnet_v2_box"),
 )
 
 #: Registered decode variants: name -> (shipped checkpoint, its decode defaults, why, where measured).
@@ -436,6 +437,12 @@ graspnet_v2_hpm = _shipped_factory("graspnet-v2-hpm")
 graspnet_v2_fcm = _shipped_factory("graspnet-v2-fcm")
 graspnet_v2_hpm_steep_deep = _variant_factory("graspnet-v2-hpm-steep-deep")
 graspnet_v2_fcm_steep_deep = _variant_factory("graspnet-v2-fcm-steep-deep")
+graspnet_v2_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "graspnet-v2-hpm-steep-deep-clear-vertical-reach-box"
+)
+graspnet_v2_fcm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "graspnet-v2-fcm-steep-deep-clear-vertical-reach-box"
+)
 fgc_wide_nodepth_hpm = _shipped_factory("fgc-wide-nodepth-hpm")
 fgc_wide_nodepth_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
     "fgc-wide-nodepth-hpm-steep-deep-clear-vertical-reach-box"

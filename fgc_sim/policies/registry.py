@@ -61,6 +61,12 @@ BUILTIN: dict[str, str] = {
     "graspnet-v2-fcm": "fgc_sim.policies.network:graspnet_v2_fcm",
     "graspnet-v2-hpm-steep-deep": "fgc_sim.policies.network:graspnet_v2_hpm_steep_deep",
     "graspnet-v2-fcm-steep-deep": "fgc_sim.policies.network:graspnet_v2_fcm_steep_deep",
+    "graspnet-v2-hpm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:graspnet_v2_hpm_steep_deep_clear_vertical_reach_box"
+    ),
+    "graspnet-v2-fcm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:graspnet_v2_fcm_steep_deep_clear_vertical_reach_box"
+    ),
     # the "Ours (no depth)" ablation by the fgc-wide-* recipe, plain and with the best decode
     "fgc-wide-nodepth-hpm": "fgc_sim.policies.network:fgc_wide_nodepth_hpm",
     "fgc-wide-nodepth-hpm-steep-deep-clear-vertical-reach-box": (
