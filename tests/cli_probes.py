@@ -163,6 +163,11 @@ PROBES: tuple[Probe, ...] = (
     Probe("fgc-sim-train", "--epochs not a number", ("--epochs", "many", "--out", "{tmp}/t")),
     Probe("fgc-sim-train", "unknown --model", ("--model", "resnet", "--out", "{tmp}/t")),
     Probe("fgc-sim-train", "no --out", ("--data", "{tmp}/fakedata")),
+    Probe(
+        "fgc-sim-train",
+        "negative --snapshot-every",
+        ("--data", "{tmp}/fakedata", "--out", "{tmp}/t", "--snapshot-every", "-1"),
+    ),
     # fgc-sim-ap
     Probe("fgc-sim-ap", "--data that does not exist", ("--data", "{tmp}/nothing", "--policy", "random")),
     Probe("fgc-sim-ap", "--data without dataset.json", ("--data", "{tmp}/full", "--policy", "random")),
