@@ -85,19 +85,27 @@ class _OtherSubsamples:
         return self.policy.plan(observation)
 
 
+def mesh_maps(policy, data: Path, draws: int = 1) -> list[float]:
+    """Mesh mAP on the training views for each of ``draws`` sets of input subsamples (draw 0 first)."""
+    return [
+        evaluate_ap(_OtherSubsamples(policy, 1000 * k), data, splits=("train",), scoring="mesh", progress=False)[
+            "train"
+        ]["mAP"]
+        for k in range(draws)
+    ]
+
+
 def mesh_map(policy, data: Path, draws: int = 1) -> float:
     """Mesh mAP on the training views, averaged over ``draws`` sets of input subsamples.
 
     Why several: one draw of a network's 5,000-of-20,000 input points moves the 16-view mAP
     by about 1.5 points (sd), as much as some of the options compared here.
     """
-    maps = [
-        evaluate_ap(_OtherSubsamples(policy, 1000 * k), data, splits=("train",), scoring="mesh", progress=False)[
-            "train"
-        ]["mAP"]
-        for k in range(draws)
-    ]
-    return float(np.mean(maps))
+    return float(np.mean(mesh_maps(policy, data, draws)))
+
+
+#: The decode's two ways of picking each seed's (angle, depth) cell, scored side by side.
+CHOICES = ("classified", "score")
 
 
 def fit_checks(run: Path, cfg: TrainConfig) -> dict[str, float]:
@@ -180,11 +188,14 @@ def main(argv: list[str] | None = None) -> None:
             "final_loss": summary["final_loss"],
             "config": asdict(cfg),
         }
-        for choice in ("classified", "score"):
-            row[f"mAP_{choice}"] = mesh_map(NetworkPolicy(run / "model.pt", cell_choice=choice), args.data, args.draws)
+        draws = {c: mesh_maps(NetworkPolicy(run / "model.pt", cell_choice=c), args.data, args.draws) for c in CHOICES}
+        row.update({f"mAP_{c}": float(np.mean(maps)) for c, maps in draws.items()})
         row.update(fit_checks(run, cfg))
-        if args.curve:
-            row["curve"] = learning_curve(run, args.data, summary["steps"], args.curve, rows[0]["mAP"], rows[1]["mAP"])
+        if args.curve:  # the curve's last point is model.pt's first draw, scored above
+            final = draws["classified"][0]
+            row["curve"] = learning_curve(
+                run, args.data, summary["steps"], args.curve, final, rows[0]["mAP"], rows[1]["mAP"]
+            )
         rows.append(row)
         print(
             f"{name}: mAP {row['mAP_classified']:.2f} (classified cell) / {row['mAP_score']:.2f} (best-scored cell); "
@@ -205,9 +216,12 @@ def main(argv: list[str] | None = None) -> None:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
 
 
-def learning_curve(run: Path, data: Path, steps: int, every: int, ceiling_map: float, heuristic_map: float) -> list:
-    """Mesh mAP (classified cell, one draw) of each snapshot of ``run`` and of its ``model.pt``;
-    printed as a table and plotted beside the training loss (``run/curve.png``).
+def learning_curve(
+    run: Path, data: Path, steps: int, every: int, final_map: float, ceiling_map: float, heuristic_map: float
+) -> list:
+    """Mesh mAP (classified cell, one draw) of each snapshot of ``run``, then ``final_map`` (its
+    ``model.pt``, the same draw); printed as a table and plotted beside the training loss
+    (``run/curve.png``).
 
     The snapshots carry the BatchNorm statistics as training left them; ``model.pt`` has them
     re-estimated (``bn_recalibration``), so the last two points also show what that is worth.
@@ -218,7 +232,7 @@ def learning_curve(run: Path, data: Path, steps: int, every: int, ceiling_map: f
     for step in range(every, steps + 1, every):
         path = snapshot_path(run, step)
         points.append({"step": step, "mAP": mesh_map(NetworkPolicy(path), data), "bn": "as trained"})
-    points.append({"step": steps, "mAP": mesh_map(NetworkPolicy(run / "model.pt"), data), "bn": "re-estimated"})
+    points.append({"step": steps, "mAP": final_map, "bn": "re-estimated"})
     print(f"\n{run.name}: mesh mAP on the 16 training views against steps (classified cell, one draw)\n")
     print("| step | mAP | BatchNorm statistics |\n|---:|---:|---|")
     for p in points:
