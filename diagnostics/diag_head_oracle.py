@@ -66,11 +66,21 @@ def heads_of(swap: str) -> set[str]:
     return parts
 
 
-def swapped_forward(model: GraspNetwork, points: torch.Tensor, labels, swap: set[str]) -> dict:
-    """One inference forward pass with the heads in ``swap`` replaced by their targets."""
+def swapped_forward(
+    model: GraspNetwork, points: torch.Tensor, labels, swap: set[str], view_rank: int = 0
+) -> dict:
+    """One inference forward pass with the heads in ``swap`` replaced by their targets.
+
+    ``view_rank`` > 0 crops each seed at its ``view_rank``-th best predicted view instead of
+    the top one (``GraspNetwork.forward_views``' ranks, for ``--views-per-seed``).
+    """
     cfg = model.cfg
     a, d = cfg.num_angle, cfg.num_depth
     end = model.stage1(points)
+    if view_rank > 0:
+        ranked = end["view_score"].topk(view_rank + 1, dim=2).indices[..., view_rank]
+        approach = -model.views[ranked]
+        end.update(top_view=ranked, approach=approach, view_rot=approach_frames(approach))
 
     def targets_at(view: torch.Tensor) -> dict:
         return batch_targets(
@@ -157,7 +167,9 @@ def inference_cell_hits(
     return {k: float(np.mean(v)) for k, v in hits.items() if v}
 
 
-def rows_builder(model: GraspNetwork, views: ShardViews, swap: set[str], passes: int, decode_cfg):
+def rows_builder(
+    model: GraspNetwork, views: ShardViews, swap: set[str], passes: int, decode_cfg, views_per_seed: int = 1
+):
     """``split_ap``'s per-view callback: the swapped network's rows on the training subsamples (world frame)."""
 
     def rows_for(shard, view, _scene, ordinal):
@@ -167,8 +179,9 @@ def rows_builder(model: GraspNetwork, views: ShardViews, swap: set[str], passes:
         with torch.no_grad():
             for epoch in range(passes):
                 sample = views.sample(index, epoch)
-                end = swapped_forward(model, sample.points[None], sample.labels, swap)
-                pooled.append(raw_grasps(end, model.cfg.depths, decode_cfg)[0])
+                for rank in range(views_per_seed):
+                    end = swapped_forward(model, sample.points[None], sample.labels, swap, rank)
+                    pooled.append(raw_grasps(end, model.cfg.depths, decode_cfg)[0])
         rows = np.concatenate(pooled) if pooled else np.zeros((0, ROW_SIZE))
         rows = filter_rows(rows, cloud, decode_cfg)
         return transform_rows(rows, shard["camera_poses"][view]) if len(rows) else rows
@@ -186,6 +199,9 @@ def main() -> None:
     ap.add_argument("--bank", type=int, default=4, help="the run's --bank (its fixed subsamples)")
     ap.add_argument("--seed", type=int, default=0, help="the run's --seed (its banks); with --bank 0 new subsamples")
     ap.add_argument("--max-views", type=int, default=None)
+    ap.add_argument(
+        "--views-per-seed", type=int, default=1, help="decode each seed at its k best predicted views (the policy's)"
+    )
     ap.add_argument("--cell-hits", action="store_true", help="first print how often the decoded cells are labelled")
     ap.add_argument("--swaps", nargs="*", default=["none", *ALL, "score", "all", *(f"all-{h}" for h in ALL)])
     args = ap.parse_args()
@@ -202,7 +218,7 @@ def main() -> None:
         print()
     print("| heads replaced by their targets | mesh mAP | AP0.3 | AP0.7 |\n|---|---:|---:|---:|")
     for swap in args.swaps:
-        builder = rows_builder(model, views, heads_of(swap), args.passes, decode_cfg)
+        builder = rows_builder(model, views, heads_of(swap), args.passes, decode_cfg, args.views_per_seed)
         r = split_ap(builder, args.data, args.split, args.labels, args.max_views, progress=False, scoring="mesh")
         print(f"| {swap} | {r['mAP']:.2f} | {r['AP0.3']:.2f} | {r['AP0.7']:.2f} |", flush=True)
 
