@@ -66,9 +66,7 @@ def heads_of(swap: str) -> set[str]:
     return parts
 
 
-def swapped_forward(
-    model: GraspNetwork, points: torch.Tensor, labels, swap: set[str], view_rank: int = 0
-) -> dict:
+def swapped_forward(model: GraspNetwork, points: torch.Tensor, labels, swap: set[str], view_rank: int = 0) -> dict:
     """One inference forward pass with the heads in ``swap`` replaced by their targets.
 
     ``view_rank`` > 0 crops each seed at its ``view_rank``-th best predicted view instead of

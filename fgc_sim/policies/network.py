@@ -45,6 +45,9 @@ clutter top-1 grasps on the pile's far objects were unliftable (docs/experiments
 ``cell_obstacles`` (off by default) adds the storage box's walls, which the workspace crop leaves
 out of the cloud, to the collision check, and drops the rows whose gripper would touch them as
 the executor opens and lowers it (``fgc_sim.policies.cell_obstacles``; same page).
+``shadow_depth`` (off by default) also puts the unseen space up to that far behind each cloud
+point, along its camera ray, into the collision check (``fgc_sim.policies.occlusion``): the
+gripper's pushes were of what the camera does not see (docs/experiments/occlusion-shadow.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -65,6 +68,7 @@ from fgc_sim.paths import PROJECT_ROOT
 from fgc_sim.policies.base import BasePolicy, empty_plan, finalize_rows
 from fgc_sim.policies.cell_obstacles import cell_obstacle_points, clear_of_obstacles
 from fgc_sim.policies.gripper_check import clear_of_table
+from fgc_sim.policies.occlusion import shadow_points
 from fgc_sim.policies.reach import reachable_first
 
 #: The shipped checkpoints (``policies/<name>/``): FGC-GraspNet and the GraspNet baseline on
@@ -153,6 +157,7 @@ class NetworkPolicy(BasePolicy):
         snap_vertical: float | None = None,
         reach_prior: bool = False,
         cell_obstacles: bool = False,
+        shadow_depth: float | None = None,
     ):
         super().__init__(seed)
         if (passes is not None and passes < 1) or views_per_seed < 1:
@@ -192,6 +197,10 @@ class NetworkPolicy(BasePolicy):
         if not isinstance(cell_obstacles, bool):
             raise ValueError(f"cell_obstacles is true or false; got {cell_obstacles!r}")
         self.obstacle_points = cell_obstacle_points() if cell_obstacles else None
+        # Treat the unseen space up to this far behind each cloud point (along its camera ray) as
+        # occupied in the collision check (fgc_sim.policies.occlusion). Off here.
+        _check_length("shadow_depth", shadow_depth, 0.001, 0.1, "a length behind the cloud")
+        self.shadow_depth = None if shadow_depth is None else float(shadow_depth)
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
         from fgc_sim.nets.model import load_checkpoint
@@ -270,6 +279,9 @@ class NetworkPolicy(BasePolicy):
         if self.obstacle_points is not None:  # the network never sees them; the collision check does
             walls = self.obstacle_points @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
             check = np.concatenate([cloud, walls.astype(np.float32)])
+        if self.shadow_depth is not None:  # what the camera cannot see behind the cloud is not free
+            unseen = shadow_points(cloud, cam_to_world, self.shadow_depth, self.decode_config.voxel_size)
+            check = np.concatenate([check, unseen])
         cloud_t = torch.from_numpy(check)
         if self.prefer_downward is None:
             rows = filter_rows(pooled, cloud_t, self.decode_config)
