@@ -11,6 +11,26 @@ from fgc_sim.sim import robot
 from fgc_sim.sim.scene import Scene, subtree_bodies
 
 
+@dataclass(frozen=True)
+class RobotHit:
+    """The contact that aborted a guarded motion: the sentence for the records, and where it was.
+
+    Why more than the sentence: the networks' clutter failures are mostly pushes on the way down
+    (docs/experiments/occlusion-shadow.md), and whether a push is of the grasped object's far
+    side or of a neighbour, and with which part of the gripper, is read from the contact point.
+    """
+
+    description: str
+    robot_geom: str
+    other_geom: str
+    object_index: int  # index into the scene's objects; -1 for the table, the box or an arm contact's other geom
+    point: np.ndarray  # world-frame contact position (3,)
+    force: float  # normal force (N); 0.0 where the abort does not depend on it (arm links)
+
+    def __str__(self) -> str:
+        return self.description
+
+
 @dataclass
 class RobotContacts:
     """Geom sets of the robot in one compiled scene, and queries over ``data.contact``."""
@@ -36,8 +56,8 @@ class RobotContacts:
 
     def robot_collision(
         self, allow_finger_object_contact: bool, table_force: float = 1.0, object_force: float = 15.0
-    ) -> str | None:
-        """Describe a robot contact that aborts an approach, or ``None``.
+    ) -> RobotHit | None:
+        """The robot contact that aborts an approach (``str()`` describes it), or ``None``.
 
         Aborts on: any arm-link contact; the gripper pressing the table or the storage box
         harder than ``table_force``; the gripper pushing an object harder than
@@ -54,14 +74,16 @@ class RobotContacts:
             if mine not in self.robot_geoms:
                 continue
             other_name = self.scene.model.geom(other).name or f"geom {other}"
+            mine_name = self.scene.model.geom(mine).name or f"geom {mine}"
+            where = (mine_name, other_name, int(self.geom_object[other]), np.array(c.pos, dtype=float))
             if mine in self.arm_geoms:
-                return f"arm link {self.scene.model.geom(mine).name} touched {other_name}"
+                return RobotHit(f"arm link {mine_name} touched {other_name}", *where, 0.0)
             force = self._normal_force(i)
             if self.geom_object[other] < 0:
                 if force > table_force:
-                    return f"gripper pressed {other_name} with {force:.1f} N"
+                    return RobotHit(f"gripper pressed {other_name} with {force:.1f} N", *where, force)
             elif not allow_finger_object_contact or force > object_force:
-                return f"gripper pushed {other_name} with {force:.1f} N"
+                return RobotHit(f"gripper pushed {other_name} with {force:.1f} N", *where, force)
         return None
 
     def pad_objects(self) -> tuple[set[int], set[int]]:

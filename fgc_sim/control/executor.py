@@ -26,11 +26,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from fgc_sim.control.contacts import RobotContacts
+from fgc_sim.control.contacts import RobotContacts, RobotHit
 from fgc_sim.control.ik import solve_ik
 from fgc_sim.control.outcome import Outcome, Reason
 from fgc_sim.grasp.grasp_row import Grasp, InvalidGraspError, parse_row
@@ -196,6 +197,7 @@ class GraspExecutor:
             return plan
         pre, tcp_grasp, q_pre, approach_path, lift_path = plan
         q_ready = np.asarray(READY_QPOS, float)
+        aimed = self._nearest_object_to(tcp_grasp[:3, 3])  # for the contact record of an abort
 
         # Free-space moves: the arm starts at the ready pose above the workspace.
         self.scene.reset_robot(q_ready)
@@ -203,7 +205,8 @@ class GraspExecutor:
         self._open_fingers_now(min(robot.MAX_WIDTH, grasp.width + cfg.open_margin))
         hit = self._move_joints([q_pre], self._free_durations(q_ready, [q_pre]), guard=True)
         if hit:
-            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"moving to pre-grasp: {hit}")
+            contact = self._contact(hit, aimed, tcp_grasp[:3, 3])
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"moving to pre-grasp: {hit}", contact=contact)
         self._dwell(0.1)
         err = float(np.linalg.norm(self.scene.data.site_xpos[self._tcp] - pre[:3, 3]))
         if err > 0.01:
@@ -212,7 +215,8 @@ class GraspExecutor:
             )
         hit = self._move_joints(approach_path, self._line_durations(approach_path), guard=True)
         if hit:
-            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"approaching: {hit}")
+            contact = self._contact(hit, aimed, tcp_grasp[:3, 3])
+            return Outcome(Reason.COLLISION_BEFORE_CLOSE, detail=f"approaching: {hit}", contact=contact)
         self._dwell(0.1)
         err = float(np.linalg.norm(self.scene.data.site_xpos[self._tcp] - tcp_grasp[:3, 3]))
         if err > 0.01:
@@ -343,7 +347,7 @@ class GraspExecutor:
     def _current_arm_ctrl(self) -> np.ndarray:
         return self.scene.data.ctrl[self._arm_act].copy()
 
-    def _move_joints(self, targets: Sequence[np.ndarray], durations: Sequence[float], guard: bool) -> str | None:
+    def _move_joints(self, targets: Sequence[np.ndarray], durations: Sequence[float], guard: bool) -> RobotHit | None:
         """Track joint targets with smooth-step interpolation (single moves) or linear segments (lines)."""
         period = self.config.control_period
         dt_tick = period * self.scene.model.opt.timestep
@@ -417,6 +421,29 @@ class GraspExecutor:
             self.frame_callback()
 
     # -- helpers -----------------------------------------------------------------------------
+    def _nearest_object_to(self, point: np.ndarray) -> int | None:
+        """Index of the active object whose centre of mass is nearest ``point`` (world; None if none)."""
+        active = [self.scene.objects.index(o) for o in self.scene.active_objects()]
+        if not active:
+            return None
+        com = np.array([self.scene.data.xipos[self.scene.objects[k].body_id] for k in active])
+        return active[int(np.argmin(np.linalg.norm(com - np.asarray(point, float), axis=1)))]
+
+    def _contact(self, hit: RobotHit, aimed: int | None, grasp_centre: np.ndarray) -> dict[str, Any]:
+        """``Outcome.contact`` of an aborting contact: where on the gripper, on what, and the aimed object."""
+        d = self.scene.data
+        rot, pos = d.site_xmat[self._tcp].reshape(3, 3), d.site_xpos[self._tcp]
+        objects = self.scene.objects
+        return {
+            "robot_geom": hit.robot_geom,
+            "other_geom": hit.other_geom,
+            "point_tcp": [round(float(v), 5) for v in rot.T @ (hit.point - pos)],
+            "force": round(hit.force, 3),
+            "tcp_to_grasp": round(float(np.linalg.norm(np.asarray(grasp_centre, float) - pos)), 5),  # m still to go
+            "object_id": objects[hit.object_index].asset.object_id if hit.object_index >= 0 else None,
+            "aimed_object_id": objects[aimed].asset.object_id if aimed is not None else None,
+        }
+
     def _nearest_object(self) -> int | None:
         """Index of the active object whose centre of mass is nearest the TCP (None if none)."""
         active = [self.scene.objects.index(o) for o in self.scene.active_objects()]

@@ -37,6 +37,10 @@ class Outcome:
     grip_slip: float | None = None  # m its centre of mass moved in the TCP frame over the same span
     strict_success: bool | None = None  # success, turned <= the limit (and survived the shake with strict_shake)
     pose_error: list[float] | None = None  # executed-pose error applied [dx, dy, dz, rx, ry, rz] (m, rad)
+    # collision_before_close by a contact: which robot geom touched what, the contact point in the TCP
+    # frame at that moment (m; x approach, y closing axis, z finger height), the normal force (N), the
+    # touched object's id and that of the object nearest the planned grasp centre (centre of mass)
+    contact: dict[str, Any] | None = None
 
     @property
     def success(self) -> bool:

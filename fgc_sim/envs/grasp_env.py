@@ -202,6 +202,7 @@ class FGCGraspEnv(gym.Env):
                     "grip_slip": outcome.grip_slip,
                     "strict_success": outcome.strict,
                     "pose_error": outcome.pose_error,
+                    "contact": outcome.contact,
                 }
             )
             timings.update(outcome.timings)

@@ -270,7 +270,8 @@ class Worker:
         entry["detail"] = info.get("detail", "")
         entry["lift_height"] = info.get("lift_height", 0.0)
         entry["physics_steps"] = info.get("physics_steps", 0)
-        for key in ("strict_success", "grip_rotation", "grip_slip", "pose_error"):  # issue 20: strict test, pose error
+        # issue 20: the strict test and the pose error; contact: where an aborting push was
+        for key in ("strict_success", "grip_rotation", "grip_slip", "pose_error", "contact"):
             if key in info:
                 entry[key] = info[key]
         timings = info.get("timings")
