@@ -28,6 +28,7 @@ import numpy as np
 from fgc_sim.control.executor import ExecutorConfig
 from fgc_sim.evaluation.records import FILE_NAME, read_log
 from fgc_sim.grasp.grasp_row import WIDTH
+from fgc_sim.sim.robot import MAX_WIDTH
 
 #: Half-band about the opening's half-width within which a contact is on a pad's face (m).
 FACE_BAND = 0.003
@@ -58,7 +59,8 @@ def classify(entry: dict[str, Any], open_margin: float) -> dict[str, Any]:
         if contact["object_id"] is None
         else ("aimed object" if contact["object_id"] == contact["aimed_object_id"] else "another object")
     )
-    half_open = (float(entry["grasp"][WIDTH]) + open_margin) / 2 if entry.get("grasp") else float("nan")
+    # the executor opens the row's width plus its margin, up to the RG2's stroke
+    half_open = min(MAX_WIDTH, float(entry["grasp"][WIDTH]) + open_margin) / 2 if entry.get("grasp") else float("nan")
     y = abs(float(contact["point_tcp"][1]))
     zone = "between" if y < half_open - FACE_BAND else ("face" if y <= half_open + FACE_BAND else "beyond")
     return {
