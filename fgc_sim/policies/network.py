@@ -46,8 +46,8 @@ clutter top-1 grasps on the pile's far objects were unliftable (docs/experiments
 out of the cloud, to the collision check, and drops the rows whose gripper would touch them as
 the executor opens and lowers it (``fgc_sim.policies.cell_obstacles``; same page).
 ``shadow_depth`` (off by default) also puts the unseen space up to that far behind each cloud
-point, along its camera ray, into the collision check (``fgc_sim.policies.occlusion``): the
-gripper's pushes were of what the camera does not see (docs/experiments/occlusion-shadow.md).
+point, along its camera ray, into the collision check (``fgc_sim.policies.occlusion``); it did
+not reduce the gripper's pushes (docs/experiments/occlusion-shadow.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and

@@ -3,10 +3,9 @@
 A depth camera says that the space in front of each point it returns is empty; the space
 behind the point, along the camera ray, is unknown, and for a solid object it is occupied for
 as far as the object is thick. A collision check that tests the gripper against the cloud
-alone treats that space as free: the gripper's pushes on the way down were of object parts
-the camera does not see (the grasped object's far side on single objects,
-docs/experiments/executor-check.md; neighbours in the clutter piles, 25-43 rounds of 200
-against the heuristic's 4-17, docs/experiments/reach-radius.md). Occupancy-grid planners
+alone treats that space as free, and the gripper's pushes on the way down looked like pushes of
+object parts the camera does not see (docs/experiments/executor-check.md; 25-43 clutter rounds
+of 200 against the heuristic's 4-17, docs/experiments/reach-radius.md). Occupancy-grid planners
 handle the same blind spot by treating unknown cells near observed surfaces as occupied;
 these points do it for the point-based check: each (voxelised) cloud point is extended
 ``depth`` metres along its camera ray, in ``step`` increments, and the extension below the
@@ -15,8 +14,9 @@ above it).
 
 Too long a shadow covers the free space behind a thin object where the far finger goes; too
 short a shadow covers nothing the fingers reach. The length is a decode option
-(``NetworkPolicy(shadow_depth=...)``), off by default and measured in
-docs/experiments/occlusion-shadow.md.
+(``NetworkPolicy(shadow_depth=...)``), off by default: measured, 1.5 cm changes nothing and
+3 cm costs success; the pushes turned out to be of neighbours low beside the grasp and of the
+aimed object where the planned width is too narrow (docs/experiments/occlusion-shadow.md).
 """
 
 from __future__ import annotations
