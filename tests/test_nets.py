@@ -657,6 +657,12 @@ def test_collision_mask_uses_finger_and_housing_boxes():
     assert not collision_mask(rows[:1], beside, cfg)[0]
     assert collision_mask(rows[:1], beside, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
     assert not collision_mask(rows[:1], on_finger, DecodeConfig(voxel_size=0.0, open_margin=0.02))[0]
+    # outer_margin checks the union of both: the finger at the grasp width and the one opened 2 cm wider
+    union = DecodeConfig(voxel_size=0.0, outer_margin=0.02)
+    assert collision_mask(rows[:1], beside, union)[0] and collision_mask(rows[:1], on_finger, union)[0]
+    assert not collision_mask(rows[:1], between, union)[0]
+    beyond = (0.02 + t + 0.012) * y_axis[None] + np.array([0, 0, -0.01])  # past the opened finger's outer face
+    assert not collision_mask(rows[:1], beyond, union)[0]
     # A point 14 cm up the finger's line (beside the housing) is on the way down from the executor's
     # pre-grasp 10 cm back, beyond GraspNet's 5 cm sweep.
     up_the_path = (0.02 + 0.014) * y_axis[None] + np.array([0, 0, 0.14])

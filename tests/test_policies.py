@@ -200,6 +200,10 @@ def test_clear_of_table_gives_up_depth_to_keep_the_gripper_above_the_table():
     assert policies.load("fgc-wide-hpm", collision_sweep=0.1).decode_config.approach_dist == 0.1
     with pytest.raises(ValueError, match="collision_sweep"):
         policies.load("fgc-wide-hpm", collision_sweep="far")
+    assert policies.load("fgc-wide-hpm", collision_outer_margin=0.02).decode_config.outer_margin == 0.02
+    assert policies.load("fgc-wide-hpm").decode_config.outer_margin == 0.0
+    with pytest.raises(ValueError, match="collision_outer_margin"):
+        policies.load("fgc-wide-hpm", collision_outer_margin=-0.01)
 
 
 def test_load_passes_a_name_keyword_to_the_policy():

@@ -80,6 +80,11 @@ class DecodeConfig:
     #: GraspNet's (the fingers at the grasp width); the simulated executor opens to width + 0.02
     #: before it approaches (``ExecutorConfig.open_margin``), capped at ``max_opening``.
     open_margin: float = 0.0
+    #: Extra opening (m) the fingers' *outer* faces are checked at, the inner faces staying where
+    #: ``open_margin`` puts them: the checked finger is the union of the finger at the row's width
+    #: and the finger as the executor opens it (0.02 wider), so neither the aimed object between
+    #: the pads nor a neighbour beside the opened fingers is missed (docs/experiments/occlusion-shadow.md).
+    outer_margin: float = 0.0
     #: The RG2's stroke: the collision check's opening never exceeds it (m).
     max_opening: float = 0.11
     #: Drop colliding grasps before NMS (True), so NMS picks among feasible grasps, or after
@@ -283,6 +288,10 @@ def collision_mask(
         else rows[:, 1]
     )
     half_w = torch.as_tensor(opening / 2, dtype=torch.float32)[:, None]
+    outer = torch.as_tensor(
+        np.maximum(np.minimum(opening + cfg.outer_margin, max(cfg.max_opening, opening.max())) - opening, 0.0) / 2,
+        dtype=torch.float32,
+    )[:, None]
     tip = torch.as_tensor(rows[:, 3], dtype=torch.float32)[:, None]
     back = cfg.approach_dist
     capacity = 0.0
@@ -301,7 +310,7 @@ def collision_mask(
             (x <= d)
             & (x >= d - g.finger_length - back)
             & (y >= hw)
-            & (y <= hw + g.finger_thickness)
+            & (y <= hw + g.finger_thickness + outer[sl])
             & (z <= g.finger_height / 2)
         )
         hx = d - g.finger_length

@@ -153,6 +153,7 @@ class NetworkPolicy(BasePolicy):
         deepen: float | None = None,
         table_clearance: float | None = None,
         collision_open_margin: float = 0.0,
+        collision_outer_margin: float = 0.0,
         collision_sweep: float = 0.05,
         snap_vertical: float | None = None,
         reach_prior: bool = False,
@@ -174,6 +175,9 @@ class NetworkPolicy(BasePolicy):
         _check_length("deepen", deepen, 0.0, 0.1, "a fingertip depth")
         _check_length("table_clearance", table_clearance, 0.0, 0.05, "a height above the table")
         _check_length("collision_open_margin", collision_open_margin, 0.0, 0.05, "an opening beyond the grasp width")
+        _check_length(
+            "collision_outer_margin", collision_outer_margin, 0.0, 0.05, "an opening of the fingers' outer faces"
+        )
         _check_length("collision_sweep", collision_sweep, 0.0, 0.3, "an approach length swept by the collision check")
         # Keep the simulated RG2 this far above the table top (z = 0), giving up depth where needed,
         # as the antipodal heuristic does (5 mm there). Off here.
@@ -236,6 +240,8 @@ class NetworkPolicy(BasePolicy):
             deepen=None if deepen is None else float(deepen),
             # the collision check's fingers this much wider than the row (the executor opens 2 cm wider)
             open_margin=float(collision_open_margin),
+            # the fingers' outer faces checked this much wider still (inner faces where open_margin puts them)
+            outer_margin=float(collision_outer_margin),
             # the approach length the collision check sweeps the gripper back over: GraspNet's 5 cm;
             # the executor comes down from a pre-grasp 10 cm back (``ExecutorConfig.standoff``)
             approach_dist=float(collision_sweep),
