@@ -66,15 +66,18 @@ def heads_of(swap: str) -> set[str]:
     return parts
 
 
-def swapped_forward(model: GraspNetwork, points: torch.Tensor, labels, swap: set[str], view_rank: int = 0) -> dict:
+def swapped_forward(
+    model: GraspNetwork, points: torch.Tensor, labels, swap: set[str], view_rank: int = 0, stage1: dict | None = None
+) -> dict:
     """One inference forward pass with the heads in ``swap`` replaced by their targets.
 
     ``view_rank`` > 0 crops each seed at its ``view_rank``-th best predicted view instead of
-    the top one (``GraspNetwork.forward_views``' ranks, for ``--views-per-seed``).
+    the top one (``GraspNetwork.forward_views``' ranks, for ``--views-per-seed``); ``stage1``,
+    ``model.stage1(points)`` already run, is reused for every rank (it is not modified).
     """
     cfg = model.cfg
     a, d = cfg.num_angle, cfg.num_depth
-    end = model.stage1(points)
+    end = dict(stage1 if stage1 is not None else model.stage1(points))
     if view_rank > 0:
         ranked = end["view_score"].topk(view_rank + 1, dim=2).indices[..., view_rank]
         approach = -model.views[ranked]
@@ -177,8 +180,10 @@ def rows_builder(
         with torch.no_grad():
             for epoch in range(passes):
                 sample = views.sample(index, epoch)
+                points = sample.points[None]
+                stage1 = model.stage1(points)
                 for rank in range(views_per_seed):
-                    end = swapped_forward(model, sample.points[None], sample.labels, swap, rank)
+                    end = swapped_forward(model, points, sample.labels, swap, rank, stage1)
                     pooled.append(raw_grasps(end, model.cfg.depths, decode_cfg)[0])
         rows = np.concatenate(pooled) if pooled else np.zeros((0, ROW_SIZE))
         rows = filter_rows(rows, cloud, decode_cfg)

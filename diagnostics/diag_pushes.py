@@ -82,20 +82,9 @@ def main(argv: list[str] | None = None) -> int:
         header, records, keys, _ = read_log(run / FILE_NAME)
         labels = [p["label"] for p in header["config"]["policies"]]
         for which, label in enumerate(labels):
-            hits = [
-                classify(r, open_margin)
-                for index, rec in records.items()
-                if keys[index][0] == which
-                for r in rounds_of(rec)
-                if r.get("contact")
-            ]
-            unrecorded = sum(
-                1
-                for index, rec in records.items()
-                if keys[index][0] == which
-                for r in rounds_of(rec)
-                if r.get("outcome") == "collision_before_close" and not r.get("contact")
-            )
+            rounds = [r for index, rec in records.items() if keys[index][0] == which for r in rounds_of(rec)]
+            hits = [classify(r, open_margin) for r in rounds if r.get("contact")]
+            unrecorded = sum(r.get("outcome") == "collision_before_close" and not r.get("contact") for r in rounds)
             print(f"### {run} · {label}: {len(hits)} aborting contacts ({unrecorded} aborts without one)\n")
             if not hits:
                 continue

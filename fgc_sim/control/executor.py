@@ -24,7 +24,7 @@ its own frame before anything is planned, as a real arm and gripper would.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -421,13 +421,15 @@ class GraspExecutor:
             self.frame_callback()
 
     # -- helpers -----------------------------------------------------------------------------
+    def _nearest_of(self, indices: Iterable[int], point: np.ndarray) -> int:
+        """Of the objects ``indices``, the one whose centre of mass is nearest ``point`` (world)."""
+        d, objects = self.scene.data, self.scene.objects
+        return min(indices, key=lambda k: float(np.linalg.norm(d.xipos[objects[k].body_id] - point)))
+
     def _nearest_object_to(self, point: np.ndarray) -> int | None:
         """Index of the active object whose centre of mass is nearest ``point`` (world; None if none)."""
         active = [self.scene.objects.index(o) for o in self.scene.active_objects()]
-        if not active:
-            return None
-        com = np.array([self.scene.data.xipos[self.scene.objects[k].body_id] for k in active])
-        return active[int(np.argmin(np.linalg.norm(com - np.asarray(point, float), axis=1)))]
+        return self._nearest_of(active, np.asarray(point, float)) if active else None
 
     def _contact(self, hit: RobotHit, aimed: int | None, grasp_centre: np.ndarray) -> dict[str, Any]:
         """``Outcome.contact`` of an aborting contact: where on the gripper, on what, and the aimed object."""
@@ -446,8 +448,7 @@ class GraspExecutor:
 
     def _nearest_object(self) -> int | None:
         """Index of the active object whose centre of mass is nearest the TCP (None if none)."""
-        active = [self.scene.objects.index(o) for o in self.scene.active_objects()]
-        return self._pick_held(set(active)) if active else None
+        return self._nearest_object_to(self.scene.data.site_xpos[self._tcp])
 
     def _object_in_tcp(self, index: int) -> np.ndarray:
         """4x4 pose of object ``index`` in the TCP frame."""
@@ -469,10 +470,7 @@ class GraspExecutor:
 
     def _pick_held(self, held: set[int]) -> int:
         """If both pads squeeze several objects, the one nearest the TCP is 'the' grasped one."""
-        tcp = self.scene.data.site_xpos[self._tcp]
-        return min(
-            held, key=lambda k: float(np.linalg.norm(self.scene.data.xipos[self.scene.objects[k].body_id] - tcp))
-        )
+        return self._nearest_of(held, self.scene.data.site_xpos[self._tcp])
 
     def _object_z(self, index: int) -> float:
         return float(self.scene.data.xipos[self.scene.objects[index].body_id][2])
