@@ -814,6 +814,39 @@ def test_view_positive_weight_scales_only_entries_with_a_grasp():
     assert heavy["view"] > plain["view"]
 
 
+def test_listwise_score_ranking_prefers_the_labelled_order_and_ignores_unmatched_seeds():
+    """The ranking term is ListNet over a cloud's matched cells: lower when the labelled cells rank first."""
+    torch.manual_seed(0)
+    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
+    net = build_model(_cfg("fgc", True, "cpu", num_points=1024))
+    end = net(torch.from_numpy(sc.cloud)[None], labels=[prepare_labels(sc.labels)])
+    _, off = compute_loss(end)
+    assert off["score_rank"] == 0.0
+    cfg = LossConfig(score_rank_weight=1.0, score_rank_temperature=0.1)
+    target, mask = end["targets"]["score"], end["targets"]["label_mask"]
+    assert (target[mask] > 0).any()
+    good = {**end, "grasp_score": target.clone()}
+    bad = {**end, "grasp_score": 1.0 - target}
+    _, good_stats = compute_loss(good, cfg)
+    _, bad_stats = compute_loss(bad, cfg)
+    assert good_stats["score_rank"] < bad_stats["score_rank"]
+    # Its value: the cross-entropy of the normalised labelled scores against the softmax.
+    t, q = target[0][mask[0]].flatten(), torch.log_softmax(target[0][mask[0]].flatten() / 0.1, 0)
+    assert good_stats["score_rank"] == pytest.approx(float(-(t / t.sum() * q).sum()), rel=1e-5)
+    # Seeds without targets take no part: their predictions change nothing.
+    moved = good["grasp_score"].clone()
+    moved[~mask] = 5.0
+    _, moved_stats = compute_loss({**end, "grasp_score": moved}, cfg)
+    assert moved_stats["score_rank"] == pytest.approx(good_stats["score_rank"], rel=1e-6)
+    # The term enters L_post with its weight.
+    base, _ = compute_loss(good)
+    ranked, _ = compute_loss(good, LossConfig(score_rank_weight=2.0))
+    _, t01 = compute_loss(good, LossConfig(score_rank_weight=1.0))
+    assert float((ranked - base).detach()) == pytest.approx(LossConfig().beta * 2.0 * t01["score_rank"], rel=1e-4)
+    with pytest.raises(ValueError, match="score_rank_temperature"):
+        LossConfig(score_rank_temperature=0.0)
+
+
 def test_slide_targets_reach_label_grasps_along_the_closing_axis():
     """A seed gets a nearby label point's grasp where their offset runs along that cell's closing axis."""
     from fgc_sim.nets.targets import slide_targets

@@ -60,6 +60,21 @@ def test_training_writes_checkpoint_logs_and_resumes(trained: Path, tiny_data: P
     assert len(before) < 8_000_000  # shipped checkpoints stay small
 
 
+def test_a_run_started_before_a_field_existed_resumes_at_its_default(trained: Path, tiny_data: Path, tmp_path: Path):
+    """A last.pt whose stored config lacks a later field resumes when the field is at its default."""
+    import shutil
+
+    run = tmp_path / "old_run"
+    shutil.copytree(trained, run)
+    ckpt = torch.load(run / "last.pt", weights_only=False)
+    del ckpt["train_config"]["score_rank_weight"]  # as written before the field existed
+    torch.save(ckpt, run / "last.pt")
+    again = train(TrainConfig(data=str(tiny_data), epochs=2, labels="hpm"), run, progress=False)
+    assert again["steps"] == 2
+    with pytest.raises(ValueError, match="different configuration"):
+        train(TrainConfig(data=str(tiny_data), epochs=2, labels="hpm", score_rank_weight=1.0), run, progress=False)
+
+
 def test_trained_checkpoint_plans_valid_world_rows(trained: Path):
     policy = NetworkPolicy(trained / "model.pt", top_k=20)
     env = gym.make(fgc_sim.SINGLE_ID)

@@ -51,6 +51,8 @@ FLAG_HELP: dict[str, str] = {
     "rd_targets": "angle/depth classification targets: argmax (one class) or soft (all positive cells)",
     "score_positive_weight": "loss weight of grasp-score targets > 0 (1: the paper)",
     "score_weight": "loss weight of the grasp-score regression in L_post (1: the paper)",
+    "score_rank_weight": "weight of a listwise ranking term on the grasp scores in L_post (0: off, the papers)",
+    "score_rank_temperature": "softmax temperature of that ranking term (scores are in [0, 1])",
     "view_loss": "view head loss: mse (regress all 300 view scores) or softmax (rank the views)",
     "rd_seeds": "seeds that train angle/depth/width: graspable (a grasp at the training view) or all",
     "bank": "fixed subsamples per training view (0: a fresh subsample every epoch)",

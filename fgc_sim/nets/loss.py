@@ -12,6 +12,13 @@ entries of matched seeds / their number:
            + alpha * masked mean over (seed, depth) of L_reg((width - target) / width_scale);
 - L = L_pre + beta * L_post, beta = 0.3, alpha = 0.2 (the paper).
 
+``score_rank_weight`` > 0 adds to L_post a listwise ranking term on the same 48 scores
+(ListNet, Cao et al. 2007): per cloud, the cross-entropy between the labelled scores of
+all matched seeds' cells, normalised to a distribution, and the softmax of the predicted
+scores / ``score_rank_temperature`` over the same cells. Why: the decode ranks every
+seed's cells against each other by these scores, and the regression alone hedges towards 0
+on cells it cannot tell apart (docs/experiments/score-ranking.md).
+
 Models without depth classification (the baseline, "Ours (no depth)") have per-depth
 angle logits and widths: the angle CE runs over (seed, depth) with target ``argmax_a``
 of that depth's scores, the width is read at that target angle, and there is no depth
@@ -80,6 +87,10 @@ class LossConfig:
     #: is about which view ranks first (what the decode uses) rather than about the ~99 % of
     #: views that hold no grasp.
     view_loss: str = "mse"
+    #: Weight of the listwise ranking term on the grasp scores inside L_post (0: off, the papers).
+    score_rank_weight: float = 0.0
+    #: Softmax temperature of that term: predicted scores are divided by it (scores live in [0, 1]).
+    score_rank_temperature: float = 0.1
 
     def __post_init__(self) -> None:
         if self.regression not in ("mse", "huber") or self.width_regression not in ("mse", "huber"):
@@ -90,6 +101,10 @@ class LossConfig:
             raise ValueError(f"view_loss must be one of {VIEW_LOSSES}, got {self.view_loss!r}")
         if self.rd_targets not in RD_TARGETS:
             raise ValueError(f"rd_targets must be one of {RD_TARGETS}, got {self.rd_targets!r}")
+        if not self.score_rank_weight >= 0.0:
+            raise ValueError(f"score_rank_weight must be >= 0, got {self.score_rank_weight!r}")
+        if not self.score_rank_temperature > 0.0:
+            raise ValueError(f"score_rank_temperature must be > 0, got {self.score_rank_temperature!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -121,6 +136,23 @@ def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
 def _soft_ce(logits: Tensor, dist: Tensor, dim: int) -> Tensor:
     """Cross-entropy of ``logits`` against the distribution ``dist`` along ``dim`` (0 where ``dist`` is all 0)."""
     return -(dist * F.log_softmax(logits, dim=dim)).sum(dim=dim)
+
+
+def _listwise_rank_loss(pred: Tensor, target: Tensor, mask: Tensor, temperature: float) -> Tensor:
+    """ListNet cross-entropy per cloud over the entries ``mask`` keeps, averaged over clouds with a positive target.
+
+    ``pred`` and ``target`` are (B, ...) tables, ``mask`` broadcasts to them. Entries outside
+    the mask take no part in either distribution.
+    """
+    keep = mask.expand_as(pred).flatten(1)
+    logits = (pred.float() / temperature).flatten(1).masked_fill(~keep, float("-inf"))
+    weights = (target.float().clamp_min(0.0).flatten(1)) * keep
+    total = weights.sum(dim=1, keepdim=True)
+    has = total[:, 0] > 0
+    log_q = F.log_softmax(logits, dim=1).masked_fill(~keep, 0.0)
+    per_cloud = -(weights / total.clamp_min(1e-12) * log_q).sum(dim=1)
+    count = has.to(per_cloud.dtype).sum()
+    return (per_cloud * has).sum() / (count.clamp_min(1.0) if COUNT_REDUCER is None else COUNT_REDUCER(count))
 
 
 def _accuracy(correct: Tensor, mask: Tensor) -> float | None:
@@ -168,6 +200,9 @@ def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Te
         idx = target_angle_d[:, :, None]
         pred = end["grasp_score"].gather(2, idx)[:, :, 0]
         score_loss = _masked_mean(_reg(pred, score_t.gather(2, idx)[:, :, 0], cfg.regression), pos[..., None])
+    rank_loss = torch.zeros((), device=obj_loss.device)
+    if cfg.score_rank_weight > 0.0:
+        rank_loss = _listwise_rank_loss(end["grasp_score"], score_t, pos[..., None, None], cfg.score_rank_temperature)
 
     stats: dict[str, float] = {}
     soft = cfg.rd_targets == "soft"
@@ -213,6 +248,7 @@ def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Te
 
     l_post = (
         cfg.score_weight * score_loss
+        + cfg.score_rank_weight * rank_loss
         + cfg.angle_weight * angle_loss
         + cfg.depth_weight * depth_loss
         + cfg.alpha * width_loss
@@ -229,6 +265,7 @@ def compute_loss(end: dict[str, Any], cfg: LossConfig | None = None) -> tuple[Te
             objectness=float(obj_loss),
             view=float(view_loss),
             score=float(score_loss),
+            score_rank=float(rank_loss),
             angle=float(angle_loss),
             depth=float(depth_loss),
             width=float(width_loss),

@@ -106,6 +106,11 @@ class TrainConfig:
     score_weight: float = 1.0
     #: ``LossConfig.view_loss``: "mse" (regress every view score) or "softmax" (rank the views).
     view_loss: str = "mse"
+    #: ``LossConfig.score_rank_weight``: weight of the listwise ranking term on the 48 grasp
+    #: scores (0: off, the papers; docs/experiments/score-ranking.md).
+    score_rank_weight: float = 0.0
+    #: ``LossConfig.score_rank_temperature``: that term's softmax temperature.
+    score_rank_temperature: float = 0.1
     #: Which seeds train angle / depth / width (``RD_SEEDS``).
     rd_seeds: str = "graspable"
     #: Fixed subsamples per training view (0: a fresh subsample every epoch).
@@ -182,6 +187,8 @@ class TrainConfig:
             view_loss=self.view_loss,
             score_positive_weight=self.score_positive_weight,
             score_weight=self.score_weight,
+            score_rank_weight=self.score_rank_weight,
+            score_rank_temperature=self.score_rank_temperature,
         )
 
 
@@ -300,7 +307,9 @@ def _train(
     distributed.barrier(ranks)  # rank 0 made the folder; nobody reads last.pt while it is written
     if resume and last.exists():
         ckpt = torch.load(last, map_location=device, weights_only=False)
-        if _training_settings(ckpt["train_config"]) != _training_settings(asdict(cfg)):
+        # Fields added since the run started take their defaults (what the run trained with).
+        stored = {**asdict(TrainConfig()), **ckpt["train_config"]}
+        if _training_settings(stored) != _training_settings(asdict(cfg)):
             raise ValueError(f"{last} was trained with a different configuration; use another --out")
         model.load_state_dict(ckpt["state_dict"])
         optimizer.load_state_dict(ckpt["optimizer"])
