@@ -168,6 +168,11 @@ PROBES: tuple[Probe, ...] = (
         "negative --snapshot-every",
         ("--data", "{tmp}/fakedata", "--out", "{tmp}/t", "--snapshot-every", "-1"),
     ),
+    Probe(
+        "fgc-sim-train",
+        "zero --score-rank-temperature",
+        ("--data", "{tmp}/fakedata", "--out", "{tmp}/t", "--score-rank-temperature", "0"),
+    ),
     # fgc-sim-ap
     Probe("fgc-sim-ap", "--data that does not exist", ("--data", "{tmp}/nothing", "--policy", "random")),
     Probe("fgc-sim-ap", "--data without dataset.json", ("--data", "{tmp}/full", "--policy", "random")),
