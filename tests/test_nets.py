@@ -800,11 +800,16 @@ def test_teacher_views_crop_labelled_seeds_at_their_best_view():
     torch.testing.assert_close(best[has], view_t.amax(dim=2)[has])
 
 
-def test_view_positive_weight_scales_only_entries_with_a_grasp():
+def _box_scene_forward() -> dict:
+    """A fresh `cpu` FGC-GraspNet's training forward on a seeded two-box scene (what a loss reads)."""
     torch.manual_seed(0)
     sc = box_scene(n_points=1024, n_boxes=2, seed=3)
     net = build_model(_cfg("fgc", True, "cpu", num_points=1024))
-    end = net(torch.from_numpy(sc.cloud)[None], labels=[prepare_labels(sc.labels)])
+    return net(torch.from_numpy(sc.cloud)[None], labels=[prepare_labels(sc.labels)])
+
+
+def test_view_positive_weight_scales_only_entries_with_a_grasp():
+    end = _box_scene_forward()
     _, plain = compute_loss(end)
     _, heavy = compute_loss(end, LossConfig(view_positive_weight=10.0))
     err = (end["view_score"].detach() - end["targets"]["view_score"]) ** 2
@@ -816,10 +821,7 @@ def test_view_positive_weight_scales_only_entries_with_a_grasp():
 
 def test_listwise_score_ranking_prefers_the_labelled_order_and_ignores_unmatched_seeds():
     """The ranking term is ListNet over a cloud's matched cells: lower when the labelled cells rank first."""
-    torch.manual_seed(0)
-    sc = box_scene(n_points=1024, n_boxes=2, seed=3)
-    net = build_model(_cfg("fgc", True, "cpu", num_points=1024))
-    end = net(torch.from_numpy(sc.cloud)[None], labels=[prepare_labels(sc.labels)])
+    end = _box_scene_forward()
     _, off = compute_loss(end)
     assert off["score_rank"] == 0.0
     cfg = LossConfig(score_rank_weight=1.0, score_rank_temperature=0.1)

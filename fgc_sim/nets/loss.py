@@ -31,6 +31,7 @@ angle, as Fang et al.'s baseline does; the default regresses all 48 (the paper).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -101,10 +102,10 @@ class LossConfig:
             raise ValueError(f"view_loss must be one of {VIEW_LOSSES}, got {self.view_loss!r}")
         if self.rd_targets not in RD_TARGETS:
             raise ValueError(f"rd_targets must be one of {RD_TARGETS}, got {self.rd_targets!r}")
-        if not self.score_rank_weight >= 0.0:
-            raise ValueError(f"score_rank_weight must be >= 0, got {self.score_rank_weight!r}")
-        if not self.score_rank_temperature > 0.0:
-            raise ValueError(f"score_rank_temperature must be > 0, got {self.score_rank_temperature!r}")
+        if not (self.score_rank_weight >= 0.0 and math.isfinite(self.score_rank_weight)):
+            raise ValueError(f"score_rank_weight must be a finite weight >= 0, got {self.score_rank_weight!r}")
+        if not (self.score_rank_temperature > 0.0 and math.isfinite(self.score_rank_temperature)):
+            raise ValueError(f"score_rank_temperature must be finite and > 0, got {self.score_rank_temperature!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -156,14 +156,11 @@ class TrainConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
         if self.bn_recalibration < 0 or self.bank < 0:
             raise ValueError("bank and bn_recalibration count batches / subsamples: >= 0")
-        if not (self.score_rank_weight >= 0.0 and math.isfinite(self.score_rank_weight)):
-            raise ValueError(f"score_rank_weight must be a finite weight >= 0, got {self.score_rank_weight!r}")
-        if not (self.score_rank_temperature > 0.0 and math.isfinite(self.score_rank_temperature)):
-            raise ValueError(f"score_rank_temperature must be finite and > 0, got {self.score_rank_temperature!r}")
         if self.snapshot_every < 0:
             raise ValueError(f"snapshot_every counts steps (0: no snapshots), got {self.snapshot_every!r}")
         if self.wide_head and (self.preset != "cpu" or self.model != "fgc"):
             raise ValueError("wide_head widens the cpu preset's FGC-GraspNet head; the paper preset is already wide")
+        self.loss_config()  # the loss fields' own checks (LossConfig's), before anything is written
 
     def net_config(self):
         # "slide" targets place grasps at the seed and train where they slide to: the network
