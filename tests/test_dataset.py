@@ -51,3 +51,24 @@ def test_config_mismatch_is_refused(tmp_path: Path):
     generate_dataset(tmp_path, TINY, splits=(), progress=False)
     with pytest.raises(ValueError, match="different configuration"):
         generate_dataset(tmp_path, DatasetConfig(train_scenes=9), splits=(), progress=False)
+
+
+def test_a_blocked_view_is_redrawn_and_an_always_blocked_one_refused(monkeypatch):
+    """A camera pose whose workspace crop is (nearly) empty -- the arm in front of the lens -- is drawn again."""
+    import fgc_sim.envs.observation as observation
+
+    real_crop = observation.workspace_crop
+    calls = {"n": 0}
+
+    def first_view_blocked(points, workspace):
+        calls["n"] += 1
+        mask = real_crop(points, workspace)
+        return mask & False if calls["n"] == 1 else mask
+
+    monkeypatch.setattr(observation, "workspace_crop", first_view_blocked)
+    shard = generate_scene(TINY, "train", 0)
+    assert calls["n"] == TINY.views_per_scene + 1  # one redraw
+    assert (shard["point_object"] >= 0).mean() > 0.03
+    monkeypatch.setattr(observation, "workspace_crop", lambda points, workspace: real_crop(points, workspace) & False)
+    with pytest.raises(RuntimeError, match="scene train/0: 32 camera poses"):
+        generate_scene(TINY, "train", 0)

@@ -28,12 +28,19 @@ import numpy as np
 
 from fgc_sim.cache import atomic_write, load_npz, save_npz_atomic
 from fgc_sim.grasp.labels import LabelParams, ObjectLabels, labels_for_asset
+from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS
 from fgc_sim.parallel.backend import Backend
 from fgc_sim.sim.objects import ObjectAsset, load_family_object
 from fgc_sim.sim.objects.families import split_objects
 
 SHARD_VERSION = 1
 SPLITS = ("train", "test_seen", "test_similar", "test_novel")
+#: Camera poses drawn for one view before a scene is given up. A pose is redrawn when the
+#: workspace crop holds fewer than the network's minimum input (``MIN_INPUT_POINTS``): from
+#: behind the robot's base the UR3 can fill the whole image (train scene 322 of the default
+#: seed). Views with at least that many points are kept as drawn, so shards made before the
+#: redraw existed are unchanged (the fewest in ``data/sim-real``'s 960 training views: 248).
+MAX_VIEW_DRAWS = 32
 #: World z of the table top, and how far above it every gripper box must stay for a
 #: labelled grasp not to collide with it (m); AP re-evaluation uses the same pair.
 TABLE_Z = 0.0
@@ -147,15 +154,23 @@ def generate_scene(config: DatasetConfig, split: str, index: int) -> dict[str, n
     camera_poses = np.zeros((views, 4, 4))
     with DepthCamera(scene.model, CAMERA_NAME, cfg.camera) as camera:
         for v in range(views):
-            pose = _camera_pose(rng, cfg.workspace.center)
-            camera.set_extrinsics(pose)
-            frame = camera.capture(scene.data)
+            for _ in range(MAX_VIEW_DRAWS):
+                pose = _camera_pose(rng, cfg.workspace.center)
+                camera.set_extrinsics(pose)
+                frame = camera.capture(scene.data)
+                idx = np.flatnonzero(workspace_crop(frame.points_world(), cfg.workspace))  # the env's crop
+                if len(idx) >= MIN_INPUT_POINTS:
+                    break
+            else:
+                raise RuntimeError(
+                    f"scene {split}/{index}: {MAX_VIEW_DRAWS} camera poses in a row saw fewer than "
+                    f"{MIN_INPUT_POINTS} workspace points (the arm in front of the camera?)"
+                )
             assert frame.segmentation is not None  # capture() segments by default
             pts = frame.points_camera()
             seg = frame.segmentation.reshape(-1)[frame.valid]
             obj = remap[geom_object[np.clip(seg, 0, None)]]
             obj[seg < 0] = -1
-            idx = np.flatnonzero(workspace_crop(frame.points_world(), cfg.workspace))  # the env's crop
             idx = rng.choice(idx, size=config.points_per_view, replace=len(idx) < config.points_per_view)
             points[v] = pts[idx]
             point_object[v] = obj[idx]
