@@ -530,3 +530,26 @@ def test_wide_head_widens_only_the_cpu_rd_head_and_round_trips_through_a_checkpo
 def test_score_weight_reaches_the_loss():
     assert TrainConfig().loss_config().score_weight == 1.0
     assert TrainConfig(score_weight=7.0).loss_config().score_weight == 7.0
+
+
+def test_shard_label_cache_holds_the_dense_cleaned_tables_values(tiny_data: Path):
+    """The training cache's shared-table form (nets.scene_tables) reads exactly what prepare_labels builds."""
+    import numpy as np
+    import torch
+
+    from fgc_sim.nets.targets import CloudLabels, object_labels_to_camera, prepare_labels
+    from fgc_sim.training.data import ShardViews
+
+    views = ShardViews(tiny_data, "train", "hpm", 1024)
+    for k in range(len(views.shards)):
+        shard, prep = views._shard(k), views.prepared_world(k)
+        objects = []
+        for j, spec in enumerate(shard["objects"]):
+            labels = views._object_labels(str(spec))
+            grid = labels.fcm.shape
+            scene = np.unpackbits(shard[f"collision_{j}"])[: int(np.prod(grid))].reshape(grid).astype(bool)
+            objects.append(object_labels_to_camera(labels, shard["object_poses"][j], "hpm", collision=scene))
+        dense = prepare_labels(CloudLabels(torch.zeros(0, dtype=torch.long), objects))
+        assert (dense.scores > 0).any()
+        assert torch.equal(prep.scores.dense(), dense.scores.half())
+        assert torch.equal(prep.widths.dense(), dense.widths.half())

@@ -59,6 +59,7 @@ from torch import Tensor
 
 from fgc_sim.nets.geometry import approach_frames, template_views
 from fgc_sim.nets.pointops import square_distance
+from fgc_sim.nets.scene_tables import SceneTable
 
 #: ``"own_object"`` matching: a seed farther than this from every label point of its object
 #: carries no grasp targets (m).
@@ -103,8 +104,10 @@ class PreparedLabels:
     object_index: Tensor  # (N,) long
     points: Tensor  # (M, 3) float32
     point_object: Tensor  # (M,) long
-    scores: Tensor  # (M, V, A, D) cleaned (0 = no grasp), object view order
-    widths: Tensor  # (M, V, A, D)
+    #: (M, V, A, D) cleaned (0 = no grasp), object view order; a ``SceneTable`` (the same
+    #: lookups, per-object tables shared across scenes) in training's shard cache.
+    scores: Tensor | SceneTable
+    widths: Tensor | SceneTable  # (M, V, A, D)
     view_max: Tensor  # (M, V) float32: max over (A, D), object view order
     view_map: Tensor  # (n_obj, V) long: camera template view -> object view
     rotations: Tensor  # (n_obj, 3, 3)

@@ -21,7 +21,9 @@ Three choices, all off by default (the first scheme):
   point, drawn per (epoch, sample).
 
 Each shard's labels are prepared once (cleaned score tables, world frame) and kept in
-memory in half precision; a sample only poses them into its camera frame.
+memory in half precision, the big tables as each object's own (shared by every scene that
+holds it) plus the scene's collision bits (``fgc_sim.nets.scene_tables``: about 1.3 MB per
+scene of ``data/sim-real`` instead of 18); a sample only poses them into its camera frame.
 """
 
 from __future__ import annotations
@@ -37,7 +39,14 @@ from scipy.spatial import cKDTree
 from fgc_sim.data.generate import DatasetConfig, load_labelled_object, read_shard
 from fgc_sim.grasp.labels import ObjectLabels
 from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_candidates, sample_input
-from fgc_sim.nets.targets import CloudLabels, PreparedLabels, object_labels_to_camera, prepare_labels
+from fgc_sim.nets.scene_tables import SceneTable
+from fgc_sim.nets.targets import (
+    DEFAULT_MAX_WIDTH,
+    CloudLabels,
+    PreparedLabels,
+    object_labels_to_camera,
+    prepare_labels,
+)
 from fgc_sim.sim.camera import D435Noise
 from fgc_sim.training.augment import depth_noise, view_augmentation
 
@@ -96,6 +105,7 @@ class ShardViews:
         first = read_shard(self.shards[0])
         self.views_per_shard = int(first["points"].shape[0])
         self._labels: dict[str, ObjectLabels] = {}
+        self._tables: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}  # per object spec, shared
         self._shard_cache: dict[int, dict] = {}
         self._prepared: dict[int, PreparedLabels] = {}  # per shard, world frame
         self._visible: dict[int, torch.Tensor] = {}  # per sample index
@@ -128,14 +138,29 @@ class ShardViews:
                 objects.append(object_labels_to_camera(labels, shard["object_poses"][j], self.metric, collision=coll))
             index = torch.zeros(0, dtype=torch.long)  # replaced per view
             prep = prepare_labels(CloudLabels(index, objects))
+            # The dense tables are dropped: the same values come from the objects' shared
+            # tables and the scene's packed collision bits (nets.scene_tables).
+            specs = [str(spec) for spec in shard["objects"]]
+            masks = [shard[f"collision_{j}"] for j in range(len(specs))]
             self._prepared[k] = PreparedLabels(
                 **{
                     **{f: getattr(prep, f) for f in prep.__dataclass_fields__},
-                    "scores": prep.scores.half(),
-                    "widths": prep.widths.half(),
+                    "scores": SceneTable([self._object_tables(s)[0] for s in specs], masks),
+                    "widths": SceneTable([self._object_tables(s)[1] for s in specs]),
                 }
             )
         return self._prepared[k]
+
+    def _object_tables(self, spec: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """An object's score table cleaned as ``prepare_labels`` cleans it (all but the scene's
+        collisions) and its width table, in half precision, once per object for every scene."""
+        if spec not in self._tables:
+            labels = self._object_labels(spec)
+            scores = torch.from_numpy(np.asarray(labels.scores(self.metric), dtype=np.float32))
+            widths = torch.from_numpy(np.asarray(labels.width, dtype=np.float32))
+            ok = (scores > 0) & (widths <= DEFAULT_MAX_WIDTH) & ~torch.from_numpy(np.asarray(labels.collision, bool))
+            self._tables[spec] = (torch.where(ok, scores, torch.zeros(())).half(), widths.half())
+        return self._tables[spec]
 
     def _visible_points(self, index: int, prep: PreparedLabels, cloud_camera: np.ndarray, world_to_cam) -> torch.Tensor:
         if index not in self._visible:
