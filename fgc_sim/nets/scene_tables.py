@@ -6,7 +6,8 @@ scenes, 17 GB for 960). What differs between two scenes holding the same object 
 which cells collide with the scene (table, neighbours): a bit per cell. A ``SceneTable``
 keeps each object's table once (shared) and the scene's collision bits packed, and answers
 the only lookup the targets make, ``table[point_index, view_index] -> (..., A, D)``, with
-exactly the values the dense table holds (colliding cells read 0).
+exactly the values the dense table holds (colliding cells read 0). Measured on 12 scenes of
+``data/sim-real``: 0.9 MB per scene, plus about 4.6 MB per distinct object, once.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ Three choices, all off by default (the first scheme):
 
 Each shard's labels are prepared once (cleaned score tables, world frame) and kept in
 memory in half precision, the big tables as each object's own (shared by every scene that
-holds it) plus the scene's collision bits (``fgc_sim.nets.scene_tables``: about 1.3 MB per
+holds it) plus the scene's collision bits (``fgc_sim.nets.scene_tables``: about 0.9 MB per
 scene of ``data/sim-real`` instead of 18); a sample only poses them into its camera frame.
 """
 
