@@ -553,3 +553,25 @@ def test_shard_label_cache_holds_the_dense_cleaned_tables_values(tiny_data: Path
         assert (dense.scores > 0).any()
         assert torch.equal(prep.scores.dense(), dense.scores.half())
         assert torch.equal(prep.widths.dense(), dense.widths.half())
+
+
+def test_a_scene_without_objects_keeps_empty_label_tables(tiny_data: Path, tmp_path: Path):
+    """Every object fell off the table: the shard still gives samples (no grasp labels), not an error."""
+    import shutil
+
+    import numpy as np
+
+    from fgc_sim.data.generate import read_shard
+    from fgc_sim.training.data import ShardViews
+
+    (tmp_path / "train").mkdir()
+    shutil.copy(tiny_data / "dataset.json", tmp_path / "dataset.json")
+    shard = read_shard(sorted((tiny_data / "train").glob("scene_*.npz"))[0])
+    empty = {k: v for k, v in shard.items() if not k.startswith("collision_")}
+    empty |= {"objects": np.array([], dtype=str), "object_poses": np.zeros((0, 4, 4))}
+    empty["point_object"] = np.full_like(shard["point_object"], -1)
+    np.savez(tmp_path / "train" / "scene_00000.npz", **empty)
+    views = ShardViews(tmp_path, "train", "hpm", 1024)
+    sample = views.sample(0)
+    assert sample.points.shape == (1024, 3)
+    assert sample.labels.scores.shape[0] == 0 and len(sample.labels.points) == 0

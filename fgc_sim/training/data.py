@@ -139,16 +139,15 @@ class ShardViews:
             index = torch.zeros(0, dtype=torch.long)  # replaced per view
             prep = prepare_labels(CloudLabels(index, objects))
             # The dense tables are dropped: the same values come from the objects' shared
-            # tables and the scene's packed collision bits (nets.scene_tables).
+            # tables and the scene's packed collision bits (nets.scene_tables); a scene without
+            # objects keeps prepare_labels' empty ones.
+            fields = {f: getattr(prep, f) for f in prep.__dataclass_fields__}
             specs = [str(spec) for spec in shard["objects"]]
-            masks = [shard[f"collision_{j}"] for j in range(len(specs))]
-            self._prepared[k] = PreparedLabels(
-                **{
-                    **{f: getattr(prep, f) for f in prep.__dataclass_fields__},
-                    "scores": SceneTable([self._object_tables(s)[0] for s in specs], masks),
-                    "widths": SceneTable([self._object_tables(s)[1] for s in specs]),
-                }
-            )
+            if specs:
+                masks = [shard[f"collision_{j}"] for j in range(len(specs))]
+                fields["scores"] = SceneTable([self._object_tables(s)[0] for s in specs], masks)
+                fields["widths"] = SceneTable([self._object_tables(s)[1] for s in specs])
+            self._prepared[k] = PreparedLabels(**fields)
         return self._prepared[k]
 
     def _object_tables(self, spec: str) -> tuple[torch.Tensor, torch.Tensor]:
