@@ -144,6 +144,16 @@ def view_map_for_rotation(rotation: Tensor, views: Tensor) -> Tensor:
     return torch.argmax(views @ rotated.T, dim=1)  # max cosine = nearest on the sphere
 
 
+def cleaned_scores(
+    scores: Tensor, widths: Tensor, collision: Tensor | None = None, max_width: float = DEFAULT_MAX_WIDTH
+) -> Tensor:
+    """``scores`` with 0 where there is no grasp to train on: score <= 0, width over ``max_width``, or collision."""
+    ok = (scores > 0) & (widths <= max_width)
+    if collision is not None:
+        ok &= ~collision.to(torch.bool)
+    return torch.where(ok, scores, torch.zeros((), dtype=scores.dtype, device=scores.device))
+
+
 def prepare_labels(
     labels: CloudLabels, num_view: int | None = None, max_width: float = DEFAULT_MAX_WIDTH
 ) -> PreparedLabels:
@@ -167,11 +177,7 @@ def prepare_labels(
             )
         if o.scores.shape[1] != num_view:
             raise ValueError(f"object {k}: {o.scores.shape[1]} views, expected {num_view}")
-        s = o.scores
-        ok = (s > 0) & (o.widths <= max_width)
-        if o.collision is not None:
-            ok &= ~o.collision.to(torch.bool)
-        s = torch.where(ok, s, torch.zeros((), dtype=s.dtype, device=s.device))
+        s = cleaned_scores(o.scores, o.widths, o.collision, max_width)
         rot = torch.as_tensor(o.rotation, dtype=torch.float32, device=dev)
         pts.append(o.points.to(torch.float32))
         owner.append(torch.full((len(o.points),), k, dtype=torch.long, device=dev))
@@ -520,6 +526,7 @@ __all__ = [
     "ObjectGraspLabels",
     "PreparedLabels",
     "batch_targets",
+    "cleaned_scores",
     "match_seeds",
     "object_labels_to_camera",
     "prepare_labels",

@@ -41,9 +41,9 @@ from fgc_sim.grasp.labels import ObjectLabels
 from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_candidates, sample_input
 from fgc_sim.nets.scene_tables import SceneTable
 from fgc_sim.nets.targets import (
-    DEFAULT_MAX_WIDTH,
     CloudLabels,
     PreparedLabels,
+    cleaned_scores,
     object_labels_to_camera,
     prepare_labels,
 )
@@ -157,8 +157,8 @@ class ShardViews:
             labels = self._object_labels(spec)
             scores = torch.from_numpy(np.asarray(labels.scores(self.metric), dtype=np.float32))
             widths = torch.from_numpy(np.asarray(labels.width, dtype=np.float32))
-            ok = (scores > 0) & (widths <= DEFAULT_MAX_WIDTH) & ~torch.from_numpy(np.asarray(labels.collision, bool))
-            self._tables[spec] = (torch.where(ok, scores, torch.zeros(())).half(), widths.half())
+            collision = torch.from_numpy(np.asarray(labels.collision, bool))
+            self._tables[spec] = (cleaned_scores(scores, widths, collision).half(), widths.half())
         return self._tables[spec]
 
     def _visible_points(self, index: int, prep: PreparedLabels, cloud_camera: np.ndarray, world_to_cam) -> torch.Tensor:
