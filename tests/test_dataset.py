@@ -29,6 +29,17 @@ def test_splits_follow_graspnet():
     assert {f for f, _ in ids["test_novel"]} == {"mug", "tool"}
 
 
+def test_extra_training_objects_join_train_only():
+    from dataclasses import replace
+
+    plain, more = split_object_ids(TINY), split_object_ids(replace(TINY, extra_train_per_family=2))
+    assert {k: more[k] for k in ("test_seen", "test_similar", "test_novel")} == {
+        k: plain[k] for k in ("test_seen", "test_similar", "test_novel")
+    }
+    extra = set(more["train"]) - set(plain["train"])
+    assert len(extra) == 14 and not extra & (set(more["test_similar"]) | set(more["test_novel"]))
+
+
 def test_shard_contents_and_determinism(tmp_path: Path):
     paths = generate_dataset(tmp_path, TINY, splits=("train",), progress=False)
     shard = read_shard(Path(paths[0]))
@@ -51,6 +62,21 @@ def test_config_mismatch_is_refused(tmp_path: Path):
     generate_dataset(tmp_path, TINY, splits=(), progress=False)
     with pytest.raises(ValueError, match="different configuration"):
         generate_dataset(tmp_path, DatasetConfig(train_scenes=9), splits=(), progress=False)
+
+
+def test_a_dataset_json_without_a_newer_field_reads_at_its_default(tmp_path: Path):
+    import json
+
+    generate_dataset(tmp_path, TINY, splits=(), progress=False)
+    meta = tmp_path / "dataset.json"
+    stored = json.loads(meta.read_text())
+    del stored["config"]["extra_train_per_family"]  # as written before the field existed
+    meta.write_text(json.dumps(stored))
+    generate_dataset(tmp_path, TINY, splits=(), progress=False)  # resumes: same configuration
+    stored["config"]["no_such_field"] = 1
+    meta.write_text(json.dumps(stored))
+    with pytest.raises(ValueError, match="cannot read"):
+        generate_dataset(tmp_path, TINY, splits=(), progress=False)
 
 
 def test_a_blocked_view_is_redrawn_and_an_always_blocked_one_refused(monkeypatch):

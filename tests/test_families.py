@@ -30,6 +30,14 @@ def test_split_keeps_held_out_families_out_of_training():
     assert not set(split["train"]) & set(split["similar"])
 
 
+def test_extra_training_objects_leave_the_other_lists_unchanged():
+    plain, more = split_objects(3, 1, 2), split_objects(3, 1, 2, extra_train=2)
+    assert {k: more[k] for k in ("train", "similar", "novel")} == {k: plain[k] for k in ("train", "similar", "novel")}
+    assert plain["extra_train"] == [] and len(more["extra_train"]) == 2 * len(TRAIN_FAMILIES)
+    taken = set(more["train"]) | set(more["similar"]) | set(more["novel"])
+    assert not set(more["extra_train"]) & taken and {i for _, i in more["extra_train"]} == {4, 5}
+
+
 def test_bad_family_requests():
     with pytest.raises(KeyError, match="unknown object family"):
         family_object("spaceship", 0)

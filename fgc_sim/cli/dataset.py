@@ -23,6 +23,7 @@ from fgc_sim.cli.common import (
     check_out_dir,
     command,
     make_parser,
+    nonnegative_int,
     open_backend,
     positive_int,
 )
@@ -40,6 +41,10 @@ CONFIG_FLAGS: dict[str, tuple[object, str]] = {
     "per_family_train": (4, "objects per training family (train and test_seen)"),
     "per_family_similar": (2, "new objects per training family (test_similar)"),
     "per_family_novel": (4, "objects per held-out family (test_novel)"),
+    "extra_train_per_family": (
+        0,
+        "more objects per training family for train only (not test_seen); the test splits stay as without them",
+    ),
     "label_points": (80, "grasp points labelled per object"),
     "seed": (0, "seed of the scenes, poses and views"),
     "real_objects": (False, "add the shipped YCB scans to the object pools (train / similar / novel by category)"),
@@ -66,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument(flag, type=positive_int, nargs=2, metavar=("MIN", "MAX"), default=list(default), help=text)
         elif name == "seed":
             p.add_argument(flag, type=int, default=default, help=text)
+        elif name == "extra_train_per_family":
+            p.add_argument(flag, type=nonnegative_int, default=default, help=text)
         elif isinstance(default, bool):
             p.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=text)
         else:

@@ -59,6 +59,10 @@ class DatasetConfig:
     per_family_train: int = 4
     per_family_similar: int = 2
     per_family_novel: int = 4
+    #: More objects per training family for ``train`` only, drawn from the indices after the
+    #: similar ones: more shapes to learn from while test_seen / test_similar / test_novel keep
+    #: exactly the objects (and so the shards) of a dataset without them.
+    extra_train_per_family: int = 0
     label_points: int = 80  # grasp points per object label set (GraspNet's are denser)
     seed: int = 0
     #: Add the shipped YCB scans to the splits (fgc_sim.sim.objects.real: train / similar / novel
@@ -69,12 +73,27 @@ class DatasetConfig:
         return LabelParams(max_points=self.label_points)
 
 
+def stored_config(raw: dict[str, Any]) -> DatasetConfig:
+    """A ``dataset.json`` config as a DatasetConfig; a field added after the dataset was made reads at its default."""
+    raw = dict(raw)
+    if "objects_per_scene" in raw:
+        raw["objects_per_scene"] = tuple(raw["objects_per_scene"])
+    try:
+        return DatasetConfig(**raw)
+    except TypeError as exc:  # a field this version does not know
+        raise ValueError(f"dataset.json holds a configuration this version cannot read: {exc}") from None
+
+
 def split_object_ids(config: DatasetConfig) -> dict[str, list[tuple[str, int]]]:
     objects = split_objects(
-        config.per_family_train, config.per_family_similar, config.per_family_novel, real=config.real_objects
+        config.per_family_train,
+        config.per_family_similar,
+        config.per_family_novel,
+        real=config.real_objects,
+        extra_train=config.extra_train_per_family,
     )
     return {
-        "train": objects["train"],
+        "train": objects["train"] + objects["extra_train"],
         "test_seen": objects["train"],
         "test_similar": objects["similar"],
         "test_novel": objects["novel"],
@@ -244,7 +263,7 @@ def generate_dataset(
     meta_path = root / "dataset.json"
     if meta_path.exists():
         stored = json.loads(meta_path.read_text())
-        if stored.get("config") != json.loads(json.dumps(asdict(config))):
+        if stored_config(stored.get("config", {})) != config:
             raise ValueError(f"{meta_path} was generated with a different configuration; use another folder")
     atomic_write(
         meta_path, lambda p: p.write_text(json.dumps({"version": SHARD_VERSION, "config": asdict(config)}, indent=1))

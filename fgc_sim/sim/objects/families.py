@@ -161,16 +161,24 @@ def family_object(family: str, index: int) -> FamilyObject:
 
 
 def split_objects(
-    per_family_train: int, per_family_similar: int, per_family_novel: int, real: bool = False
+    per_family_train: int,
+    per_family_similar: int,
+    per_family_novel: int,
+    real: bool = False,
+    extra_train: int = 0,
 ) -> dict[str, list[tuple[str, int]]]:
     """GraspNet-style object split: train (also "seen" at test time), similar, novel.
 
     ``real``: add the shipped YCB scans, ``(REAL_FAMILY, object_id)``, after the procedural ones.
+    ``extra_train``: ``"extra_train"`` lists that many more objects per training family, from the
+    indices after the similar ones, to train on without changing the other three lists.
     """
+    first_extra = per_family_train + per_family_similar
     out = {
         "train": [(f, i) for f in TRAIN_FAMILIES for i in range(per_family_train)],
         "similar": [(f, per_family_train + i) for f in TRAIN_FAMILIES for i in range(per_family_similar)],
         "novel": [(f, i) for f in HELD_OUT_FAMILIES for i in range(per_family_novel)],
+        "extra_train": [(f, first_extra + i) for f in TRAIN_FAMILIES for i in range(extra_train)],
     }
     if real:
         from fgc_sim.sim.objects.real import real_splits
