@@ -98,3 +98,15 @@ def test_a_blocked_view_is_redrawn_and_an_always_blocked_one_refused(monkeypatch
     monkeypatch.setattr(observation, "workspace_crop", lambda points, workspace: real_crop(points, workspace) & False)
     with pytest.raises(RuntimeError, match="scene train/0: 32 camera poses"):
         generate_scene(TINY, "train", 0)
+
+
+def test_an_object_that_cannot_be_prepared_stops_the_dataset_naming_it(tmp_path: Path, monkeypatch):
+    import fgc_sim.data.generate as generate
+
+    def broken(spec: str, params: object) -> None:
+        raise ValueError("CoACD failed")
+
+    monkeypatch.setattr(generate, "load_labelled_object", broken)
+    with pytest.raises(RuntimeError, match=r"object \S+/0: .*CoACD failed"):
+        generate_dataset(tmp_path, TINY, splits=("train",), progress=False)
+    assert not (tmp_path / "train").exists()  # no scene was rendered

@@ -229,13 +229,44 @@ def _work(args: tuple[DatasetConfig, str, int, str]) -> str:
     return str(path)
 
 
-def prepare_objects(config: DatasetConfig, splits: Sequence[str], progress: bool = True) -> None:
-    """Decompose and label every object of the splits once, serially (workers then hit the caches)."""
+def _object_job(state: None, args: tuple[str, LabelParams]) -> str:
+    """``Task.run``: decompose and label one object into the caches."""
+    spec, params = args
+    load_labelled_object(spec, params)
+    return spec
+
+
+def prepare_objects(
+    config: DatasetConfig, splits: Sequence[str], progress: bool = True, backend: Backend | None = None
+) -> None:
+    """Decompose and label every object of the splits once (the scene workers then hit the caches).
+
+    On ``backend`` when given (one object per job: a few seconds to half a minute each, so a
+    dataset with many new objects spends minutes here), else in this process.
+    """
+    from contextlib import closing
+
     from tqdm import tqdm
 
+    from fgc_sim.parallel.backend import Failure, Task
+
     specs = sorted({object_spec(f, i) for s in splits for f, i in split_object_ids(config)[s]})
-    for spec in tqdm(specs, desc="objects: CoACD + labels", disable=not progress):
-        load_labelled_object(spec, config.label_params())
+    params = config.label_params()
+    bar = tqdm(total=len(specs), desc="objects: CoACD + labels", disable=not progress)
+    try:
+        if backend is None:
+            for spec in specs:
+                load_labelled_object(spec, params)
+                bar.update(1)
+            return
+        jobs = [(spec, params) for spec in specs]
+        with closing(backend.run(Task(_no_state, _object_job, threads=None), jobs)) as results:
+            for index, value in results:
+                if isinstance(value, Failure):
+                    raise RuntimeError(f"object {specs[index]}: {value.detail}")
+                bar.update(1)
+    finally:
+        bar.close()
 
 
 def generate_dataset(
@@ -250,13 +281,10 @@ def generate_dataset(
 
     The scenes run on ``backend`` (``fgc_sim.parallel``; None: a process pool of ``workers``,
     or this process); each scene is seeded by (seed, split, index), so the shards are the
-    same on any backend and worker count.
+    same on any backend and worker count. The objects are decomposed and labelled first, on
+    the same backend.
     """
-    from contextlib import closing
-
-    from tqdm import tqdm
-
-    from fgc_sim.parallel.backend import Failure, Task, make_backend
+    from fgc_sim.parallel.backend import make_backend
 
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
@@ -268,7 +296,24 @@ def generate_dataset(
     atomic_write(
         meta_path, lambda p: p.write_text(json.dumps({"version": SHARD_VERSION, "config": asdict(config)}, indent=1))
     )
-    prepare_objects(config, splits, progress)
+    runner = backend if backend is not None else make_backend("pool", workers)
+    try:
+        prepare_objects(config, splits, progress, runner)
+        return _render_scenes(root, config, splits, runner, progress)
+    finally:
+        if backend is None:
+            runner.close()
+
+
+def _render_scenes(
+    root: Path, config: DatasetConfig, splits: Sequence[str], runner: Backend, progress: bool
+) -> list[str]:
+    from contextlib import closing
+
+    from tqdm import tqdm
+
+    from fgc_sim.parallel.backend import Failure, Task
+
     jobs = [
         (config, s, i, str(root))
         for s in splits
@@ -276,7 +321,6 @@ def generate_dataset(
     ]
     bar = tqdm(total=len(jobs), desc="scenes", disable=not progress)
     done: dict[int, str] = {}
-    runner = backend if backend is not None else make_backend("pool", workers)
     try:
         with closing(runner.run(Task(_no_state, _scene_job, threads=None), jobs)) as results:
             for index, value in results:
@@ -287,8 +331,6 @@ def generate_dataset(
                 bar.update(1)
     finally:
         bar.close()
-        if backend is None:
-            runner.close()
     return [done[i] for i in range(len(jobs))]
 
 
