@@ -38,6 +38,8 @@ def test_extra_training_objects_join_train_only():
     }
     extra = set(more["train"]) - set(plain["train"])
     assert len(extra) == 14 and not extra & (set(more["test_similar"]) | set(more["test_novel"]))
+    shard, same = (generate_scene(c, "test_similar", 0) for c in (TINY, replace(TINY, extra_train_per_family=2)))
+    assert all(np.array_equal(shard[k], same[k]) for k in shard)  # the test shards do not change
 
 
 def test_shard_contents_and_determinism(tmp_path: Path):
