@@ -143,7 +143,9 @@ PROBES: tuple[Probe, ...] = (
     Probe("fgc-sim-dataset", "--objects-per-scene MIN > MAX", ("--out", "{tmp}/d", "--objects-per-scene", "5", "3")),
     Probe("fgc-sim-dataset", "unknown split", ("--out", "{tmp}/d", "--splits", "test_unseen")),
     Probe("fgc-sim-dataset", "--workers 0", ("--out", "{tmp}/d", "--workers", "0")),
-    Probe("fgc-sim-dataset", "negative --extra-train-per-family", ("--out", "{tmp}/d", "--extra-train-per-family", "-1")),
+    Probe(
+        "fgc-sim-dataset", "negative --extra-train-per-family", ("--out", "{tmp}/d", "--extra-train-per-family", "-1")
+    ),
     Probe("fgc-sim-dataset", "no --out", ()),
     Probe(
         "fgc-sim-dataset",
