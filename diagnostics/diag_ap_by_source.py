@@ -35,12 +35,13 @@ from fgc_sim.evaluation.ap import (  # noqa: E402
     view_observation,
 )
 from fgc_sim.grasp.grasp_row import TRANSLATION  # noqa: E402
+from fgc_sim.sim.objects.families import REAL_FAMILY  # noqa: E402
 
 SOURCES = ("scan", "procedural")
 
 
 def source_of(spec: str) -> str:
-    return "scan" if str(spec).startswith("ycb/") else "procedural"
+    return "scan" if str(spec).startswith(f"{REAL_FAMILY}/") else "procedural"
 
 
 def rows_by_source(policy, data: Path, split: str, metric: str, views: int | None) -> dict[str, float]:

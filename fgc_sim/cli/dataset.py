@@ -71,12 +71,10 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument(flag, type=positive_int, nargs=2, metavar=("MIN", "MAX"), default=list(default), help=text)
         elif name == "seed":
             p.add_argument(flag, type=int, default=default, help=text)
-        elif name == "extra_train_per_family":
-            p.add_argument(flag, type=nonnegative_int, default=default, help=text)
         elif isinstance(default, bool):
             p.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=text)
-        else:
-            p.add_argument(flag, type=positive_int, default=default, help=text)
+        else:  # a count: at least 1, or at least 0 where 0 is the default (none extra)
+            p.add_argument(flag, type=nonnegative_int if default == 0 else positive_int, default=default, help=text)
     return p
 
 

@@ -236,13 +236,11 @@ def _object_job(state: None, args: tuple[str, LabelParams]) -> str:
     return spec
 
 
-def prepare_objects(
-    config: DatasetConfig, splits: Sequence[str], progress: bool = True, backend: Backend | None = None
-) -> None:
+def prepare_objects(config: DatasetConfig, splits: Sequence[str], backend: Backend, progress: bool = True) -> None:
     """Decompose and label every object of the splits once (the scene workers then hit the caches).
 
-    On ``backend`` when given (one object per job: a few seconds to half a minute each, so a
-    dataset with many new objects spends minutes here), else in this process.
+    One object per job on ``backend`` (a few seconds to half a minute each, so a dataset with
+    many new objects spends minutes here); a failing object raises, naming it.
     """
     from contextlib import closing
 
@@ -251,15 +249,9 @@ def prepare_objects(
     from fgc_sim.parallel.backend import Failure, Task
 
     specs = sorted({object_spec(f, i) for s in splits for f, i in split_object_ids(config)[s]})
-    params = config.label_params()
+    jobs = [(spec, config.label_params()) for spec in specs]
     bar = tqdm(total=len(specs), desc="objects: CoACD + labels", disable=not progress)
     try:
-        if backend is None:
-            for spec in specs:
-                load_labelled_object(spec, params)
-                bar.update(1)
-            return
-        jobs = [(spec, params) for spec in specs]
         with closing(backend.run(Task(_no_state, _object_job, threads=None), jobs)) as results:
             for index, value in results:
                 if isinstance(value, Failure):
@@ -298,7 +290,7 @@ def generate_dataset(
     )
     runner = backend if backend is not None else make_backend("pool", workers)
     try:
-        prepare_objects(config, splits, progress, runner)
+        prepare_objects(config, splits, runner, progress)
         return _render_scenes(root, config, splits, runner, progress)
     finally:
         if backend is None:

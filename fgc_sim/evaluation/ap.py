@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from fgc_sim.data.generate import TABLE_CLEARANCE, TABLE_Z, DatasetConfig, load_labelled_object, read_shard
+from fgc_sim.data.generate import TABLE_CLEARANCE, TABLE_Z, load_labelled_object, read_shard, stored_config
 from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, ROW_SIZE, TRANSLATION, WIDTH
 from fgc_sim.grasp.rescore import GraspScorer
 from fgc_sim.grasp.scene_labels import grasps_collide_in_scene
@@ -271,9 +271,7 @@ def dataset_label_params(root: Path) -> Any:
     """The label parameters the dataset under ``root`` was generated with."""
     import json
 
-    raw = json.loads((Path(root) / "dataset.json").read_text())["config"]
-    raw["objects_per_scene"] = tuple(raw["objects_per_scene"])
-    return DatasetConfig(**raw).label_params()
+    return stored_config(json.loads((Path(root) / "dataset.json").read_text())["config"]).label_params()
 
 
 def shard_labels(shard: dict[str, np.ndarray], params: Any, meshes: bool = False) -> SceneLabels:

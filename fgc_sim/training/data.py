@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from fgc_sim.data.generate import DatasetConfig, load_labelled_object, read_shard
+from fgc_sim.data.generate import load_labelled_object, read_shard, stored_config
 from fgc_sim.grasp.labels import ObjectLabels
 from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_candidates, sample_input
 from fgc_sim.nets.scene_tables import SceneTable
@@ -88,9 +88,7 @@ class ShardViews:
         meta = self.root / "dataset.json"
         if not meta.is_file():
             raise FileNotFoundError(f"{meta} not found: generate the dataset first (fgc-sim-dataset --out {root})")
-        raw = json.loads(meta.read_text())["config"]
-        raw["objects_per_scene"] = tuple(raw["objects_per_scene"])
-        self.config = DatasetConfig(**raw)
+        self.config = stored_config(json.loads(meta.read_text())["config"])
         self.shards = sorted((self.root / split).glob("scene_*.npz"))
         if not self.shards:
             raise FileNotFoundError(f"no shards in {self.root / split}")
