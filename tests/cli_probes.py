@@ -146,6 +146,11 @@ PROBES: tuple[Probe, ...] = (
     Probe(
         "fgc-sim-dataset", "negative --extra-train-per-family", ("--out", "{tmp}/d", "--extra-train-per-family", "-1")
     ),
+    Probe(
+        "fgc-sim-dataset",
+        "--scan-variants without --real-objects",
+        ("--out", "{tmp}/d", "--scan-variants", "2"),
+    ),
     Probe("fgc-sim-dataset", "no --out", ()),
     Probe(
         "fgc-sim-dataset",

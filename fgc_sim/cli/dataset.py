@@ -45,6 +45,11 @@ CONFIG_FLAGS: dict[str, tuple[object, str]] = {
         0,
         "more objects per training family for train only (not test_seen); the test splits stay as without them",
     ),
+    "scan_variants": (
+        0,
+        "scale variants per training scan for train only (needs --real-objects): each scan stretched "
+        "by up to 25 %% per axis, the committed convex parts with it",
+    ),
     "label_points": (80, "grasp points labelled per object"),
     "seed": (0, "seed of the scenes, poses and views"),
     "real_objects": (False, "add the shipped YCB scans to the object pools (train / similar / novel by category)"),
@@ -88,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     values["objects_per_scene"] = tuple(values["objects_per_scene"])
     if values["objects_per_scene"][0] > values["objects_per_scene"][1]:
         raise UsageError(f"--objects-per-scene {values['objects_per_scene']}: MIN is larger than MAX")
+    if values["scan_variants"] and not values["real_objects"]:
+        n = values["scan_variants"]
+        raise UsageError(f"--scan-variants {n}: the variants are of the real scans; add --real-objects")
     config = DatasetConfig(**values)
     backend = open_backend(args, args.workers, pool_default=1)
     try:

@@ -63,6 +63,9 @@ class DatasetConfig:
     #: similar ones: more shapes to learn from while test_seen / test_similar / test_novel keep
     #: exactly the objects (and so the shards) of a dataset without them.
     extra_train_per_family: int = 0
+    #: Scale variants of each training scan for ``train`` only (``fgc_sim.sim.objects.scaled``;
+    #: needs ``real_objects``): more real-geometry shapes, the test splits unchanged.
+    scan_variants: int = 0
     label_points: int = 80  # grasp points per object label set (GraspNet's are denser)
     seed: int = 0
     #: Add the shipped YCB scans to the splits (fgc_sim.sim.objects.real: train / similar / novel
@@ -91,6 +94,7 @@ def split_object_ids(config: DatasetConfig) -> dict[str, list[tuple[str, int]]]:
         config.per_family_novel,
         real=config.real_objects,
         extra_train=config.extra_train_per_family,
+        scan_variants=config.scan_variants,
     )
     return {
         "train": objects["train"] + objects["extra_train"],

@@ -242,6 +242,37 @@ def load_real_object(object_id: int, mass: float | None = None) -> ObjectAsset:
     )
 
 
+def load_scaled_real_object(index: int, mass: float | None = None) -> ObjectAsset:
+    """A scale variant of a shipped scan (``fgc_sim.sim.objects.scaled``): the scan and its parts stretched per axis.
+
+    The mass is the real object's times the volume ratio (same density) unless given.
+    """
+    from fgc_sim.sim.objects.scaled import parse_variant_index, variant_key, variant_scale
+
+    object_id, variant = parse_variant_index(index)
+    base = load_real_object(object_id)
+    scale = variant_scale(object_id, variant)
+    mesh = base.mesh.copy()
+    mesh.apply_transform(np.diag([*scale, 1.0]))
+    parts = ConvexParts([v * scale for v in base.parts.vertices], [f.copy() for f in base.parts.faces])
+    default_mass = base.mass * float(np.prod(scale))
+    total, com, inertia = _mass_properties(mesh, parts, default_mass if mass is None else mass, DEFAULT_DENSITY)
+    return ObjectAsset(
+        f"{base.name}_x{variant}",
+        None,
+        mesh,
+        total,
+        com,
+        inertia,
+        parts,
+        variant_key(base.key, scale),
+        f"{base.source} scaled {np.round(scale, 3).tolist()}",
+        False,
+        "real-scaled",
+        "given by the caller" if mass is not None else f"{base.mass_source}, x {np.prod(scale):.3f} (volume ratio)",
+    )
+
+
 def _manifest_entry(object_id: int | None, objects_dir: str | Path | None) -> ManifestEntry:
     """The ``objects.toml`` entry of ``object_id`` in ``objects_dir`` (an empty one if none)."""
     if object_id is None or objects_dir is None:
@@ -254,12 +285,16 @@ def load_family_object(
 ) -> ObjectAsset:
     """A training object (``fgc_sim.sim.objects.families``) as an asset; parts cached like any mesh.
 
-    Family ``"ycb"`` is the shipped real set, ``index`` the object id.
+    Family ``"ycb"`` is the shipped real set, ``index`` the object id; ``"ycb-scaled"`` a
+    scale variant of one of its scans (``fgc_sim.sim.objects.scaled``).
     """
     from fgc_sim.sim.objects.families import REAL_FAMILY, family_object
+    from fgc_sim.sim.objects.scaled import SCALED_REAL_FAMILY
 
     if family == REAL_FAMILY:
         return load_real_object(index, mass=mass)
+    if family == SCALED_REAL_FAMILY:
+        return load_scaled_real_object(index, mass=mass)
     obj = family_object(family, index)
     parts, key = convex_decomposition(obj.mesh, params)
     total, com, inertia = _mass_properties(obj.mesh, parts, obj.mass if mass is None else mass, DEFAULT_DENSITY)

@@ -166,12 +166,15 @@ def split_objects(
     per_family_novel: int,
     real: bool = False,
     extra_train: int = 0,
+    scan_variants: int = 0,
 ) -> dict[str, list[tuple[str, int]]]:
     """GraspNet-style object split: train (also "seen" at test time), similar, novel.
 
     ``real``: add the shipped YCB scans, ``(REAL_FAMILY, object_id)``, after the procedural ones.
     ``extra_train``: ``"extra_train"`` lists that many more objects per training family, from the
     indices after the similar ones, to train on without changing the other three lists.
+    ``scan_variants`` (with ``real``): ``"extra_train"`` also lists that many scale variants of
+    each training scan (``fgc_sim.sim.objects.scaled``), after the procedural extras.
     """
     first_extra = per_family_train + per_family_similar
     out = {
@@ -182,7 +185,14 @@ def split_objects(
     }
     if real:
         from fgc_sim.sim.objects.real import real_splits
+        from fgc_sim.sim.objects.scaled import SCALED_REAL_FAMILY, variant_index
 
-        for split, ids in real_splits().items():
+        splits = real_splits()
+        for split, ids in splits.items():
             out[split] += [(REAL_FAMILY, i) for i in ids]
+        out["extra_train"] += [
+            (SCALED_REAL_FAMILY, variant_index(i, k)) for i in splits["train"] for k in range(1, scan_variants + 1)
+        ]
+    elif scan_variants:
+        raise ValueError("scan variants need the real objects (real=True)")
     return out
