@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from fgc_sim.data.generate import DatasetConfig
 from fgc_sim.sim.objects import load_family_object
 from fgc_sim.sim.objects.asset import load_real_object
 from fgc_sim.sim.objects.families import REAL_FAMILY, split_objects
@@ -60,3 +61,6 @@ def test_scan_variants_join_extra_train_only_and_need_the_real_objects():
     assert all(f == REAL_FAMILY for f, _ in plain["train"] if f.startswith("ycb"))
     with pytest.raises(ValueError, match="real objects"):
         split_objects(2, 1, 1, scan_variants=1)
+    with pytest.raises(ValueError, match="real_objects"):  # before generate_dataset writes anything
+        DatasetConfig(scan_variants=1)
+    assert DatasetConfig(scan_variants=1, real_objects=True).scan_variants == 1

@@ -72,6 +72,11 @@ class DatasetConfig:
     #: by category). Off in datasets made before the real set existed, so their dataset.json reads the same.
     real_objects: bool = False
 
+    def __post_init__(self) -> None:
+        # Refused here, not in the object split, so that no dataset.json is written for it.
+        if self.scan_variants and not self.real_objects:
+            raise ValueError(f"scan_variants={self.scan_variants}: the variants are of the real scans; set real_objects")
+
     def label_params(self) -> LabelParams:
         return LabelParams(max_points=self.label_points)
 
