@@ -4,7 +4,8 @@ Modules (docs/networks.md): ``pointops`` (FPS, ball / cylinder query, three-NN, 
 ``backbone`` (PointNet++ SSG), ``heads`` (approach, crop + local attention, operation),
 ``model`` (the shared two-stage network), ``fgc_graspnet`` / ``graspnet_baseline`` (the
 models), ``config`` (presets ``paper`` and ``cpu``), ``targets`` (training targets from
-labels), ``loss`` (the joint loss), ``decode`` (rows, NMS, collision check).
+labels), ``loss`` (the joint loss), ``decode`` (rows, NMS, collision check), ``ensemble``
+(several trained networks averaged at shared seeds).
 
 ::
 
@@ -16,6 +17,7 @@ labels), ``loss`` (the joint loss), ``decode`` (rows, NMS, collision check).
 
 from fgc_sim.nets.config import CropConfig, NetConfig, SAConfig, make_config
 from fgc_sim.nets.decode import DecodeConfig, decode, grasp_nms, raw_grasps
+from fgc_sim.nets.ensemble import EnsembleNetwork
 from fgc_sim.nets.fgc_graspnet import FGCGraspNet
 from fgc_sim.nets.graspnet_baseline import GraspNetBaseline
 from fgc_sim.nets.loss import LossConfig, compute_loss
@@ -26,6 +28,7 @@ __all__ = [
     "CloudLabels",
     "CropConfig",
     "DecodeConfig",
+    "EnsembleNetwork",
     "FGCGraspNet",
     "GraspNetBaseline",
     "GraspNetwork",

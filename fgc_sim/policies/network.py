@@ -48,6 +48,10 @@ the executor opens and lowers it (``fgc_sim.policies.cell_obstacles``; same page
 ``shadow_depth`` (off by default) also puts the unseen space up to that far behind each cloud
 point, along its camera ray, into the collision check (``fgc_sim.policies.occlusion``); it did
 not reduce the gripper's pushes (docs/experiments/occlusion-shadow.md).
+``checkpoint`` may be a list of checkpoints of one configuration: an ensemble
+(``fgc_sim.nets.ensemble``), the members' heads averaged at shared seeds and views before the
+same decode (``--policy-arg 'checkpoint=["a/model.pt", "b/model.pt"]'``;
+docs/experiments/ensemble.md).
 
 Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card beside them
 (``policies/<name>/README.md``); ``fgc-hpm``, ``fgc-fcm``, ``graspnet-hpm`` and
@@ -56,7 +60,7 @@ Shipped checkpoints live in ``policies/<name>/model.pt`` with a model card besid
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -134,7 +138,7 @@ class NetworkPolicy(BasePolicy):
 
     def __init__(
         self,
-        checkpoint: str | Path,
+        checkpoint: str | Path | Sequence[str | Path],
         seed: int = 0,
         device: str = "auto",
         top_k: int = 50,
@@ -207,17 +211,25 @@ class NetworkPolicy(BasePolicy):
         self.shadow_depth = None if shadow_depth is None else float(shadow_depth)
         self.views_per_seed = int(views_per_seed)
         from fgc_sim.nets.decode import DecodeConfig
+        from fgc_sim.nets.ensemble import EnsembleNetwork
         from fgc_sim.nets.model import load_checkpoint
 
-        path = Path(checkpoint)
-        if not path.is_file():
-            raise FileNotFoundError(f"checkpoint {path} not found (train one with fgc-sim-train)")
+        # A list of checkpoints is an ensemble (fgc_sim.nets.ensemble): one configuration, the
+        # members' heads averaged at shared seeds and views.
+        paths = [Path(checkpoint)] if isinstance(checkpoint, (str, Path)) else [Path(c) for c in checkpoint]
+        if not paths:
+            raise ValueError("checkpoint is a model.pt path or a list of them; got an empty list")
+        for path in paths:
+            if not path.is_file():
+                raise FileNotFoundError(f"checkpoint {path} not found (train one with fgc-sim-train)")
         if threads:
             torch.set_num_threads(threads)
         self.device = torch.device(
             "cuda" if device == "auto" and torch.cuda.is_available() else ("cpu" if device == "auto" else device)
         )
-        self.model = load_checkpoint(str(path), map_location=self.device).to(self.device).eval()
+        members = [load_checkpoint(str(p), map_location=self.device) for p in paths]
+        model = members[0] if len(members) == 1 else EnsembleNetwork(members)
+        self.model = model.to(self.device).eval()
         # recentre: slide grasps to the middle of the cloud between the fingers; max_approach_angle:
         # drop grasps that approach more than that off the cloud's normal (both nets.decode, off here).
         # cells_per_seed: also decode each seed's k best (angle, depth) cells by score (None: only the
@@ -247,8 +259,8 @@ class NetworkPolicy(BasePolicy):
             approach_dist=float(collision_sweep),
         )
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
-        self.name = name or path.parent.name
-        self.checkpoint = path
+        self.name = name or "+".join(p.parent.name for p in paths)
+        self.checkpoint = paths[0] if len(paths) == 1 else paths
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         from fgc_sim.nets.decode import filter_rows, raw_grasps, turn_to_approach
