@@ -67,6 +67,13 @@ PROBES: tuple[Probe, ...] = (
     _eval("empty checkpoint (0 bytes)", "--policy", "network", "--policy-arg", "checkpoint={tmp}/empty.pt"),
     _eval("truncated checkpoint", "--policy", "network", "--policy-arg", "checkpoint={tmp}/truncated.pt"),
     _eval("checkpoint that is a text file", "--policy", "network", "--policy-arg", "checkpoint={tmp}/text.pt"),
+    _eval(
+        "ensemble of checkpoints of two configurations",
+        "--policy",
+        "network",
+        "--policy-arg",
+        'checkpoint=["{tmp}/fgc-hpm.pt", "{tmp}/fgc-wide-hpm.pt"]',
+    ),
     _eval("misspelt --policy-arg key", "--policy", "random", "--policy-arg", "num_grasp=5"),
     _eval("--policy-arg without =", "--policy", "random", "--policy-arg", "num_grasps"),
     _eval("--policy and --labels disagree", "--policy", "fgc-fcm", "--labels", "hpm"),
@@ -258,6 +265,8 @@ def make_inputs(tmp: Path) -> None:
     (tmp / "text.pt").write_text("not a checkpoint\n")
     shipped = (ROOT / "policies" / "fgc-hpm" / "model.pt").read_bytes()
     (tmp / "truncated.pt").write_bytes(shipped[: len(shipped) // 3])
+    (tmp / "fgc-hpm.pt").write_bytes(shipped)  # an ensemble of it and the wide RD-head's checkpoint is refused
+    (tmp / "fgc-wide-hpm.pt").write_bytes((ROOT / "policies" / "fgc-wide-hpm" / "model.pt").read_bytes())
     (tmp / "garbage.obj").write_bytes(b"\x00\x01 this is not a mesh \xff\xfe\n" * 20)
     (tmp / "models_missing").mkdir()
     for name, data in (("models_empty", b""), ("models_corrupt", b"ply\nformat nonsense\n\x00\xff")):

@@ -43,6 +43,7 @@ def test_messages_name_what_was_wrong(outcomes):
     assert "score_rank_temperature" in by_what[("fgc-sim-train", "zero --score-rank-temperature")]
     assert "--real-objects" in by_what[("fgc-sim-dataset", "--scan-variants without --real-objects")]
     assert "clutter-9" in by_what[("fgc-sim-scene", "unknown scene")]
+    assert "another network configuration" in by_what[("fgc-sim-eval", "ensemble of checkpoints of two configurations")]
     assert "records.jsonl" in by_what[("fgc-sim-eval", "--resume of a folder without records.jsonl")]
 
 
