@@ -8,7 +8,7 @@ import torch
 
 from fgc_sim.grasp.grasp_row import ROW_SIZE
 from fgc_sim.nets import make_config
-from fgc_sim.nets.ensemble import CLASSIFIERS, EnsembleNetwork
+from fgc_sim.nets.ensemble import EnsembleNetwork
 from fgc_sim.nets.geometry import approach_frames
 from fgc_sim.nets.model import build_model
 from fgc_sim.nets.synthetic import box_scene
@@ -17,14 +17,17 @@ from fgc_sim.policies.network import NetworkPolicy
 torch.set_num_threads(1)
 
 
-def _net(seed: int, depth_cls: bool = True, num_points: int = 1024):
+def _net(seed: int, depth_cls: bool = True, num_points: int = 1024, spread_views: bool = False):
     torch.manual_seed(seed)
     net = build_model(make_config("fgc", "cpu", depth_cls, num_points=num_points)).eval()
     # Random BN statistics, so that members differ in eval mode as trained networks do.
     for m in net.modules():
-        if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+        if isinstance(m, torch.nn.BatchNorm1d):
             m.running_mean.uniform_(-0.1, 0.1)
             m.running_var.uniform_(0.5, 1.5)
+    if spread_views:  # a fresh view head ranks one view first for every seed; wide weights make
+        for p in net.approach_net.net[-1].parameters():  # the scores depend on the seed, so members disagree
+            p.data.normal_(0.0, 1.0)
     return net
 
 
@@ -32,10 +35,14 @@ def _points(n: int = 1024, seed: int = 0) -> torch.Tensor:
     return torch.from_numpy(box_scene(n_points=n, n_boxes=3, seed=seed, labels=False).cloud)[None]
 
 
+#: The class axis of each classifier output (objectness (B, 2, S); angles (B, S, A) or (B, S, A, D); depths (B, S, D)).
+CLASS_AXIS = {"objectness": 1, "angle_logits": 2, "depth_logits": 2}
+
+
 def _as_log_probabilities(key: str, value: torch.Tensor) -> torch.Tensor:
     """A single network's output as the ensemble returns it: classifiers as log-probabilities."""
-    dim = CLASSIFIERS.get(key)
-    return value.float() if dim is None else value.float().log_softmax(dim)
+    axis = CLASS_AXIS.get(key)
+    return value.float() if axis is None else value.float().log_softmax(axis)
 
 
 @pytest.mark.parametrize("depth_cls", [True, False])
@@ -57,10 +64,11 @@ def test_an_ensemble_of_one_network_twice_is_that_network(depth_cls):
             )
 
 
-def test_the_ensemble_averages_probabilities_and_regressions_at_shared_views():
+@pytest.mark.parametrize("depth_cls", [True, False])
+def test_the_ensemble_averages_probabilities_and_regressions_at_shared_views(depth_cls):
     """Two different networks: class probabilities and regressions are the members' means, and every
-    member's RD-head is read at the views the averaged view scores choose."""
-    a, b = _net(0), _net(1)
+    member's RD-head is read at the views the averaged view scores choose (not member 0's)."""
+    a, b = _net(0, depth_cls, spread_views=True), _net(1, depth_cls, spread_views=True)
     points = _points()
     with torch.no_grad():
         out = EnsembleNetwork([a, b]).forward_views(points, 2)
@@ -69,19 +77,23 @@ def test_the_ensemble_averages_probabilities_and_regressions_at_shared_views():
     prob = (s1[0]["objectness"].softmax(1) + s1[1]["objectness"].softmax(1)) / 2
     torch.testing.assert_close(out[0]["objectness"].exp(), prob, atol=1e-5, rtol=0)
     view_score = (s1[0]["view_score"] + s1[1]["view_score"]) / 2
+    torch.testing.assert_close(out[0]["view_score"], view_score)
     ranked = view_score.topk(2, dim=2).indices
-    assert not torch.equal(s1[0]["view_score"], s1[1]["view_score"])
+    assert not torch.equal(ranked[..., 0], s1[0]["top_view"]), "the test needs members that disagree on views"
     for r in range(2):
         view = ranked[..., r]
         assert torch.equal(out[r]["top_view"], view)
         rot = approach_frames(-a.views[view])
         with torch.no_grad():
             heads = [m.stage2(dict(e, view_rot=rot), e["seed_xyz"], rot) for m, e in zip((a, b), s1)]
-        torch.testing.assert_close(out[r]["grasp_score"], (heads[0]["grasp_score"] + heads[1]["grasp_score"]) / 2)
-        torch.testing.assert_close(out[r]["grasp_width"], (heads[0]["grasp_width"] + heads[1]["grasp_width"]) / 2)
-        angle = (heads[0]["angle_logits"].softmax(2) + heads[1]["angle_logits"].softmax(2)) / 2
-        torch.testing.assert_close(out[r]["angle_logits"].exp(), angle, atol=1e-5, rtol=0)
-        assert not torch.equal(heads[0]["grasp_score"], heads[1]["grasp_score"])
+        for key in ("grasp_score", "grasp_width"):
+            torch.testing.assert_close(out[r][key], (heads[0][key] + heads[1][key]) / 2, msg=key)
+            assert not torch.equal(heads[0][key], heads[1][key])
+        classifiers = ("angle_logits", "depth_logits") if depth_cls else ("angle_logits",)
+        for key in classifiers:
+            axis = CLASS_AXIS[key]
+            mean = (heads[0][key].softmax(axis) + heads[1][key].softmax(axis)) / 2
+            torch.testing.assert_close(out[r][key].exp(), mean, atol=1e-5, rtol=0, msg=key)
 
 
 def test_members_of_another_configuration_are_refused():
@@ -109,9 +121,10 @@ def test_network_policy_takes_a_list_of_checkpoints(tmp_path):
         paths.append(tmp_path / name / "model.pt")
         torch.save(_net(seed).checkpoint(), paths[-1])
     pair = NetworkPolicy([str(p) for p in paths], passes=1)
-    assert isinstance(pair.model, EnsembleNetwork) and pair.name == "a+b" and pair.checkpoint == paths
+    assert isinstance(pair.model, EnsembleNetwork) and pair.name == "a+b" and pair.checkpoints == tuple(paths)
     single, twice = NetworkPolicy(paths[0], passes=1), NetworkPolicy([paths[0], paths[0]], passes=1)
     assert not isinstance(single.model, EnsembleNetwork) and single.checkpoint == paths[0]
+    assert single.checkpoints == (paths[0],) and pair.checkpoint == paths[0]
     obs = _observation()
     for policy in (single, twice, pair):
         policy.reset(None, seed=3)

@@ -21,6 +21,7 @@ How the heads are combined, so that the result is exactly what one network's dec
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -40,7 +41,7 @@ REGRESSIONS: tuple[str, ...] = ("grasp_score", "grasp_width", "grasp_offset")
 def _mean_log_probability(tensors: Sequence[Tensor], dim: int) -> Tensor:
     """log(mean of softmax(t, dim)) over the members: the log of the averaged class probabilities."""
     stacked = torch.stack([t.float().log_softmax(dim) for t in tensors])
-    return stacked.logsumexp(0) - torch.log(torch.tensor(float(len(tensors))))
+    return stacked.logsumexp(0) - math.log(len(tensors))
 
 
 def _mean(tensors: Sequence[Tensor]) -> Tensor:
@@ -62,17 +63,21 @@ class EnsembleNetwork(nn.Module):
                     f"ensemble member {i} has another network configuration than member 0 ({', '.join(diff)}): "
                     "members must share seeds, views and cells"
                 )
-        self.members = nn.ModuleList(members)
+        self.members = nn.ModuleList(members)  # registers the members' parameters and buffers
+        self.networks: list[GraspNetwork] = list(members)  # the same modules, typed
         self.cfg: NetConfig = members[0].cfg
 
-    def _networks(self) -> list[GraspNetwork]:
-        return [m for m in self.members if isinstance(m, GraspNetwork)]
-
     def forward_views(self, points: Tensor, views_per_seed: int = 1) -> list[dict[str, Any]]:
-        """``GraspNetwork.forward_views`` of the averaged members: one output dict per view rank."""
+        """``GraspNetwork.forward_views`` of the averaged members: one output dict per view rank.
+
+        The members' stage 1 runs once on shared neighbourhoods; stage 2 runs per member at each
+        view rank of the averaged view scores, so that every member scores the same crops. The
+        backbone features in the result (``seed_features``, ``sa*_features``) are member 0's:
+        the decode does not read them.
+        """
         if views_per_seed < 1:
             raise ValueError(f"views_per_seed must be >= 1, not {views_per_seed}")
-        nets = self._networks()
+        nets = self.networks
         hoods = nets[0].backbone.neighbourhoods(points)
         stage1 = [net.stage1(points, hoods) for net in nets]
         end = dict(stage1[0])

@@ -260,7 +260,9 @@ class NetworkPolicy(BasePolicy):
         )
         self.passes = default_passes(self.model.cfg.num_seed) if passes is None else int(passes)
         self.name = name or "+".join(p.parent.name for p in paths)
-        self.checkpoint = paths[0] if len(paths) == 1 else paths
+        # ``checkpoints``: every member's path; ``checkpoint``: the first (the only one of a single network).
+        self.checkpoints = tuple(paths)
+        self.checkpoint = paths[0]
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         from fgc_sim.nets.decode import filter_rows, raw_grasps, turn_to_approach
