@@ -29,7 +29,6 @@ import torch
 from torch import Tensor, nn
 
 from fgc_sim.nets.config import NetConfig
-from fgc_sim.nets.geometry import approach_frames
 from fgc_sim.nets.model import GraspNetwork
 
 #: Outputs averaged as class probabilities (dimension of the classes), then returned as log-probabilities.
@@ -84,17 +83,9 @@ class EnsembleNetwork(nn.Module):
         end["objectness"] = _mean_log_probability([e["objectness"] for e in stage1], CLASSIFIERS["objectness"])
         end["view_score"] = _mean([e["view_score"] for e in stage1])
         ranked = end["view_score"].topk(min(views_per_seed, self.cfg.num_view), dim=2).indices  # (B, S, k)
-        views = nets[0].views
         outs = []
         for r in range(ranked.shape[2]):
-            view = ranked[..., r]
-            approach = -views[view]
-            at_view = dict(
-                top_view=view,
-                top_view_score=end["view_score"].gather(2, view[..., None])[..., 0],
-                approach=approach,
-                view_rot=approach_frames(approach),
-            )
+            at_view = nets[0].at_view(end["view_score"], ranked[..., r])
             heads = [net.stage2(dict(e, **at_view), e["seed_xyz"], at_view["view_rot"]) for net, e in zip(nets, stage1)]
             out = dict(end, **at_view, crop_center=heads[0]["crop_center"], crop_rot=heads[0]["crop_rot"])
             for key in REGRESSIONS:

@@ -180,17 +180,19 @@ class GraspNetwork(nn.Module):
         ranked = end["view_score"].topk(min(views_per_seed, self.cfg.num_view), dim=2).indices  # (B, S, k)
         outs = []
         for r in range(ranked.shape[2]):
-            view = ranked[..., r]
-            approach = -self.views[view]
-            e = dict(
-                end,
-                top_view=view,
-                top_view_score=end["view_score"].gather(2, view[..., None])[..., 0],
-                approach=approach,
-                view_rot=approach_frames(approach),
-            )
+            e = dict(end, **self.at_view(end["view_score"], ranked[..., r]))
             outs.append(self.stage2(e, e["seed_xyz"], e["view_rot"]))
         return outs
+
+    def at_view(self, view_score: Tensor, view: Tensor) -> dict[str, Tensor]:
+        """The stage-1 keys that follow from each seed's chosen ``view`` (B, S): its score, approach and frame."""
+        approach = -self.views[view]
+        return dict(
+            top_view=view,
+            top_view_score=view_score.gather(2, view[..., None])[..., 0],
+            approach=approach,
+            view_rot=approach_frames(approach),
+        )
 
     # -- speed -----------------------------------------------------------------------------
 
