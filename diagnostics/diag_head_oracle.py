@@ -211,7 +211,14 @@ def main() -> None:
     torch.set_num_threads(1)
     model = load_checkpoint(str(args.checkpoint)).eval()
     views = ShardViews(
-        args.data, args.split, args.labels, model.cfg.num_points, seed=args.seed, bank=args.bank, visible_radius=0.01
+        args.data,
+        args.split,
+        args.labels,
+        model.cfg.num_points,
+        seed=args.seed,
+        bank=args.bank,
+        visible_radius=0.01,
+        normals=model.cfg.input_normals,
     )
     decode_cfg = NetworkPolicy(args.checkpoint).decode_config
     print(f"`{' '.join(sys.argv)}`\n")

@@ -23,6 +23,23 @@ def pca_normals(points: np.ndarray, tree: cKDTree, queries: np.ndarray, k: int) 
     return np.linalg.eigh(np.einsum("mki,mkj->mij", local, local))[1][:, :, 0]
 
 
+def neighbour_normals(points: np.ndarray, neighbours: np.ndarray, viewpoint: np.ndarray) -> np.ndarray:
+    """Unit normals (N, 3) at every point of ``points``, turned towards ``viewpoint``, from given
+    neighbour indices (N, k; row i: the neighbours of point i).
+
+    For callers that keep the neighbour indices of a cloud whose points then move a little
+    (the network's training clouds: a cached subsample under fresh depth noise). The
+    covariance is a batched matrix product (a few times faster than ``pca_normals``' einsum,
+    equal to rounding).
+    """
+    group = points[neighbours]
+    local = group - group.mean(axis=1, keepdims=True)
+    normals = np.linalg.eigh(np.matmul(local.transpose(0, 2, 1), local))[1][:, :, 0]
+    flip = np.einsum("ij,ij->i", normals, viewpoint - points) < 0
+    normals[flip] *= -1
+    return normals
+
+
 def oriented_normals(points: np.ndarray, tree: cKDTree, k: int, viewpoint: np.ndarray) -> np.ndarray:
     """Unit normals (M, 3) at every point of ``points``, turned towards ``viewpoint`` (the camera).
 

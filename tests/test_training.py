@@ -174,6 +174,32 @@ def test_training_samples_follow_the_table_cut(tiny_data: Path):
     assert np.mean(heights[None] <= 0.004) > 0.2  # the uncut cloud is mostly table
 
 
+def test_a_network_with_input_normals_trains_and_plans(tiny_data: Path, tmp_path: Path):
+    """``--input-normals``: training samples carry unit normals facing the camera (the bank's cached
+    neighbour sets under augmentation and noise), the run trains, and its checkpoint plans rows."""
+    from fgc_sim.training.data import ShardViews
+
+    views = ShardViews(tiny_data, "train", "hpm", 3000, seed=0, bank=2, augment=True, depth_noise=True, normals=True)
+    for epoch in (0, 2):  # the second use of the same bank key reuses its neighbour sets
+        x = views.sample(1, epoch).points.numpy()
+        assert x.shape == (3000, 6)
+        np.testing.assert_allclose(np.linalg.norm(x[:, 3:], axis=1), 1.0, atol=1e-5)
+        assert (np.einsum("ij,ij->i", x[:, 3:], -x[:, :3]) >= 0).all()  # towards the camera at the origin
+    cfg = TrainConfig(data=str(tiny_data), epochs=1, labels="hpm", input_normals=True, bank=2, augment=True)
+    summary = train(cfg, tmp_path / "run", progress=False)
+    assert np.isfinite(summary["final_loss"])
+    policy = NetworkPolicy(tmp_path / "run" / "model.pt", top_k=10, passes=1)
+    assert policy.model.cfg.input_normals
+    env = gym.make(fgc_sim.SINGLE_ID)
+    obs, _ = env.reset(seed=0, options={"object_id": 58})
+    policy.reset(env.unwrapped, seed=0)
+    rows = policy.plan(obs)
+    env.close()
+    assert rows.ndim == 2 and rows.shape[1] == 17 and len(rows) <= 10  # two steps: few rows, if any
+    for row in rows:
+        parse_row(row)
+
+
 def test_default_passes_decode_the_paper_seed_count():
     from fgc_sim.nets.config import make_config
     from fgc_sim.policies.network import PAPER_SEEDS, default_passes

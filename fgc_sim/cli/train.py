@@ -60,6 +60,7 @@ FLAG_HELP: dict[str, str] = {
     "depth_noise": "add the evaluation camera's D435 axial depth noise (1-1.5 mm) to each training cloud",
     "bn_recalibration": "re-estimate BatchNorm statistics on this many training batches before saving (0: off)",
     "seed_sa1_skip": "give each seed its own SA1 feature (a skip into FP2) besides the 10 cm SA2 context",
+    "input_normals": "give each input point its estimated surface normal (backbone input; rotated into each crop)",
     "wide_head": "cpu preset: a wider RD-head (32 points per crop, crop and operation MLPs 128-128)",
     "compile": "torch.compile the dense layers (falls back to eager where compiling fails)",
     "snapshot_every": "also write snapshots/step_NNNNNNN.pt every this many steps, for learning curves (0: off)",

@@ -247,8 +247,9 @@ class PointNet2Backbone(nn.Module):
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
-        self.input_feature_dim = cfg.input_feature_dim
-        widths = [cfg.input_feature_dim] + [s.mlp[-1] for s in cfg.sa]
+        # per-point features after xyz: the normals (``input_normals``), then any extra channels
+        self.input_feature_dim = cfg.point_channels - 3
+        widths = [self.input_feature_dim] + [s.mlp[-1] for s in cfg.sa]
         self.sa = nn.ModuleList(SetAbstraction(s, widths[i], cfg.normalize_xyz) for i, s in enumerate(cfg.sa))
         self.fp1 = FeaturePropagation(widths[4] + widths[3], cfg.fp_mlps[0])
         self.seed_sa1_skip = cfg.seed_sa1_skip

@@ -85,6 +85,15 @@ class NetConfig:
     min_height: float | None = None
     #: Extra per-point input channels beyond xyz (0: xyz only, as in both papers).
     input_feature_dim: int = 0
+    #: Give every input point the cloud's estimated unit surface normal (the least principal
+    #: axis of its nearest input points, turned towards the camera; ``fgc_sim.nets.input_cloud``):
+    #: three input channels after xyz for the backbone, and in the crop each grouped point's
+    #: normal rotated into the crop frame beside its offset. Why: whether two fingers hold is
+    #: decided by the surface's orientation where they close (the antipodal heuristic reads it
+    #: from the cloud directly), while the crop holds only 16-32 SA1 points, too few to recover
+    #: it on a shape the network has not seen. Off in both papers (xyz only) and in checkpoints
+    #: written before this field.
+    input_normals: bool = False
     sa: tuple[SAConfig, ...] = (
         SAConfig(2048, 0.04, 64, (64, 64, 128)),
         SAConfig(1024, 0.1, 32, (128, 128, 256)),
@@ -137,6 +146,11 @@ class NetConfig:
             raise ValueError(f"per-depth cylinders need {self.num_depth} crop.hmax values, got {self.crop.hmax}")
         if self.model == "baseline" and self.depth_classification:
             raise ValueError("the GraspNet baseline has no depth classification")
+
+    @property
+    def point_channels(self) -> int:
+        """Channels of each input point: xyz, the normal when ``input_normals``, the extra features."""
+        return 3 + 3 * self.input_normals + self.input_feature_dim
 
     @property
     def num_depth(self) -> int:

@@ -82,16 +82,18 @@ class CloudCrop(nn.Module):
     """Group points in one or several cylinders along each seed's approach and pool them.
 
     The grouped points' offsets from the centre are rotated into the crop frame
-    (``rot^T (p - c)``, not normalised) and concatenated with their features (if the
-    source has any); a shared MLP, optional local attention and a max-pool over the K
+    (``rot^T (p - c)``, not normalised), followed by their surface normals rotated the same
+    way (``rot^T n``, only with ``normals``: ``NetConfig.input_normals``) and their features
+    (if the source has any); a shared MLP, optional local attention and a max-pool over the K
     points give ``(B, C_out, S, H)`` for H cylinders. The MLP (and attention) is shared by
     the H cylinders, as in GraspNet's baseline.
     """
 
-    def __init__(self, cfg: CropConfig, source_feature_dim: int):
+    def __init__(self, cfg: CropConfig, source_feature_dim: int, normals: bool = False):
         super().__init__()
         self.cfg = cfg
-        self.mlp = shared_mlp([3 + source_feature_dim, *cfg.mlp])
+        self.normals = normals
+        self.mlp = shared_mlp([3 + 3 * normals + source_feature_dim, *cfg.mlp])
         self.attention = (
             LocalAttention(cfg.mlp[-1], cfg.attention_dim, cfg.attention_pct_norm) if cfg.attention else None
         )
@@ -100,18 +102,31 @@ class CloudCrop(nn.Module):
     def out_dim(self) -> int:
         return self.cfg.mlp[-1]
 
-    def group(self, centres: Tensor, rot: Tensor, xyz: Tensor, features: Tensor | None) -> Tensor:
-        """Grouped local xyz (+ features): ``(B, 3 + C, S, H, K)``."""
+    def group(
+        self, centres: Tensor, rot: Tensor, xyz: Tensor, features: Tensor | None, normals: Tensor | None = None
+    ) -> Tensor:
+        """Grouped local xyz (+ normals in the crop frame) (+ features): ``(B, 3 [+ 3] + C, S, H, K)``.
+
+        ``normals`` (B, N, 3) are the points' unit normals in the frame of ``xyz``; they are
+        required exactly when the crop was built with ``normals``.
+        """
         c = self.cfg
+        if (normals is not None) != self.normals:
+            raise ValueError(f"this crop {'needs' if self.normals else 'takes no'} point normals")
         idx = po.cylinder_query(c.radius, c.hmin, list(c.hmax), c.nsample, xyz, centres, rot)  # (B, S, H, K)
         d = po.group_points(xyz.transpose(1, 2).contiguous(), idx) - centres.transpose(1, 2)[..., None, None]
-        local = torch.einsum("bsij,bishk->bjshk", rot.to(d.dtype), d)
-        if features is None:
-            return local
-        return torch.cat([local, po.group_points(features, idx)], dim=1)
+        parts = [torch.einsum("bsij,bishk->bjshk", rot.to(d.dtype), d)]
+        if normals is not None:
+            n = po.group_points(normals.transpose(1, 2).contiguous(), idx)
+            parts.append(torch.einsum("bsij,bishk->bjshk", rot.to(n.dtype), n))
+        if features is not None:
+            parts.append(po.group_points(features, idx))
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
-    def forward(self, centres: Tensor, rot: Tensor, xyz: Tensor, features: Tensor | None) -> Tensor:
-        g = self.group(centres, rot, xyz, features)
+    def forward(
+        self, centres: Tensor, rot: Tensor, xyz: Tensor, features: Tensor | None, normals: Tensor | None = None
+    ) -> Tensor:
+        g = self.group(centres, rot, xyz, features, normals)
         b, ch, s, h, k = g.shape
         x = self.mlp(g.reshape(b, ch, s * h, k))  # (B, C, S*H, K)
         if self.attention is None:

@@ -8,16 +8,26 @@ height above the table top (world ``z = 0``, the benchmark's convention) are dro
 *before* the subsample, the cut the antipodal heuristic makes. Only the input is cut: the
 decoder's collision check still sees the full cloud. Measured
 (docs/experiments/table-cut.md): no AP gain and fewer successes, so it stays off.
+
+With ``NetConfig.input_normals`` each drawn point also carries its surface normal
+(``network_input``), estimated on the drawn points themselves: the same points, with the
+same noise, in training and at inference, and a normal that follows a mirror or tilt of the
+camera frame because it is computed after it.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from fgc_sim.envs.observation import above_table
+from fgc_sim.pointcloud import neighbour_normals
 
 #: Fewer points than this above the table: nothing to grasp (the policies return no rows).
 MIN_INPUT_POINTS = 100
+#: Input points whose principal axes give each point's normal (``network_input``). At the
+#: ``cpu`` preset's 5,000 points over the workspace that is a patch of about 1-2 cm across.
+NORMAL_NEIGHBOURS = 16
 
 
 def input_candidates(
@@ -50,3 +60,30 @@ def input_indices(
     """One draw of ``num_points`` input indices (``input_candidates`` + ``sample_input``), or None."""
     candidates = input_candidates(cloud_camera, camera_to_world, min_height)
     return None if candidates is None else sample_input(candidates, num_points, rng)
+
+
+def normal_neighbours(points: np.ndarray) -> np.ndarray:
+    """Each point's ``NORMAL_NEIGHBOURS`` nearest points of ``points`` (N, k indices, itself first).
+
+    Unchanged by a rigid motion (or mirror) of the cloud, so a training subsample's can be
+    computed once and reused under its augmentations.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    k = min(NORMAL_NEIGHBOURS, len(pts))
+    return np.asarray(cKDTree(pts).query(pts, k=k)[1]).reshape(len(pts), k)
+
+
+def network_input(points: np.ndarray, normals: bool, neighbours: np.ndarray | None = None) -> np.ndarray:
+    """The network's per-point input (N, 3) or (N, 6), float32: camera-frame xyz, then the unit
+    normal turned towards the camera (at the frame's origin) when ``normals``.
+
+    ``neighbours``: ``normal_neighbours`` of these points (or of them before a rigid motion
+    and a millimetre of noise); computed here when None.
+    """
+    xyz = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if not normals:
+        return np.ascontiguousarray(xyz)
+    pts = xyz.astype(np.float64)
+    nb = normal_neighbours(pts) if neighbours is None else neighbours
+    n = neighbour_normals(pts, nb, np.zeros(3))
+    return np.ascontiguousarray(np.concatenate([xyz, n.astype(np.float32)], axis=1))

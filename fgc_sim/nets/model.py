@@ -31,6 +31,7 @@ key                    shape             meaning
 ``seed_features``      (B, C, S)
 ``sa1_xyz`` ...        see backbone      backbone levels (``sa{1..4}_xyz/_features/_inds``)
 ``input_xyz``          (B, N, 3)         the input cloud
+``input_normals``      (B, N, 3)         its normals (only with ``input_normals``)
 ``targets``            dict              only when ``labels`` are passed (targets.py keys)
 =====================  ================  ==================================================
 """
@@ -43,6 +44,7 @@ from typing import Any, cast
 import torch
 from torch import Tensor, nn
 
+from fgc_sim.nets import pointops as po
 from fgc_sim.nets.backbone import Neighbourhoods, PointNet2Backbone, SetAbstraction
 from fgc_sim.nets.config import NetConfig
 from fgc_sim.nets.geometry import approach_frames, template_views
@@ -65,7 +67,7 @@ class GraspNetwork(nn.Module):
         self.backbone = PointNet2Backbone(cfg)
         self.approach_net = ApproachNet(cfg.seed_feature_dim, cfg.num_view, cfg.approach_hidden)
         src_dim = cfg.sa[0].mlp[-1] if cfg.crop.source == "sa1" else 0
-        self.crop = CloudCrop(cfg.crop, src_dim)
+        self.crop = CloudCrop(cfg.crop, src_dim, normals=cfg.input_normals)
         a, d = cfg.num_angle, cfg.num_depth
         out = a * d + a + d + d if cfg.depth_classification else 3 * a
         if cfg.centre_offset:
@@ -85,6 +87,8 @@ class GraspNetwork(nn.Module):
     def stage1(self, points: Tensor, neighbourhoods: Neighbourhoods | None = None) -> dict[str, Any]:
         end = self.backbone(points, neighbourhoods)
         end["input_xyz"] = points[..., :3]
+        if self.cfg.input_normals:
+            end["input_normals"] = points[..., 3:6]
         objectness, view_score = self.approach_net(end["seed_features"])
         top_score, top_view = view_score.max(dim=2)
         approach = -self.views[top_view]
@@ -100,11 +104,14 @@ class GraspNetwork(nn.Module):
 
     def stage2(self, end: dict[str, Any], centres: Tensor, rot: Tensor) -> dict[str, Any]:
         cfg = self.cfg
+        normals = end.get("input_normals")
         if cfg.crop.source == "sa1":
             xyz, feats = end["sa1_xyz"], end["sa1_features"]
+            if normals is not None:  # the SA1 points are input points: their own normals
+                normals = po.gather_xyz(normals, end["sa1_inds"])
         else:
             xyz, feats = end["input_xyz"].contiguous(), None
-        x = self.operation(self.crop(centres, rot, xyz, feats))  # (B, out, S, H)
+        x = self.operation(self.crop(centres, rot, xyz, feats, normals))  # (B, out, S, H)
         b, _, s, _ = x.shape
         a, d = cfg.num_angle, cfg.num_depth
         if cfg.depth_classification:
@@ -132,7 +139,7 @@ class GraspNetwork(nn.Module):
         generator: torch.Generator | None = None,
         neighbourhoods: Neighbourhoods | None = None,
     ) -> dict[str, Any]:
-        """``points`` (B, N, 3 + input_feature_dim) in the camera frame; ``labels`` for training.
+        """``points`` (B, N, ``cfg.point_channels``) in the camera frame; ``labels`` for training.
 
         With labels the RD-head is trained at the predicted top view of each seed (as
         GraspNet does), except that a ``teacher_views`` fraction of the seeds that have a

@@ -266,7 +266,7 @@ class NetworkPolicy(BasePolicy):
 
     def plan(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         from fgc_sim.nets.decode import filter_rows, raw_grasps, turn_to_approach
-        from fgc_sim.nets.input_cloud import input_candidates, sample_input
+        from fgc_sim.nets.input_cloud import input_candidates, network_input, sample_input
 
         mask = observation["points_mask"].astype(bool)
         world = observation["points"][mask].astype(np.float64)
@@ -283,7 +283,7 @@ class NetworkPolicy(BasePolicy):
         with torch.no_grad():
             for _ in range(self.passes):
                 pick = sample_input(allowed, cfg.num_points, self.rng)
-                points = torch.from_numpy(cloud[pick]).to(self.device)[None]
+                points = torch.from_numpy(network_input(cloud[pick], cfg.input_normals)).to(self.device)[None]
                 for end in self.model.forward_views(points, self.views_per_seed):
                     candidates.append(raw_grasps(end, cfg.depths, self.decode_config)[0])
         pooled = np.concatenate(candidates)

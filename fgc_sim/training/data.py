@@ -18,7 +18,10 @@ Three choices, all off by default (the first scheme):
 - ``augment``: GraspNet's random mirror and tilt of the camera frame
   (``fgc_sim.training.augment``), drawn per (epoch, sample);
 - ``depth_noise``: the D435 axial depth noise of the evaluation camera on each input
-  point, drawn per (epoch, sample).
+  point, drawn per (epoch, sample);
+- ``normals``: each input point also carries its estimated normal
+  (``fgc_sim.nets.input_cloud.network_input``, after the noise and the augmentation, as
+  the policy computes it on the evaluation camera's cloud).
 
 Each shard's labels are prepared once (cleaned score tables, world frame) and kept in
 memory in half precision, the big tables as each object's own (shared by every scene that
@@ -38,7 +41,7 @@ from scipy.spatial import cKDTree
 
 from fgc_sim.data.generate import load_labelled_object, read_shard, stored_config
 from fgc_sim.grasp.labels import ObjectLabels
-from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_candidates, sample_input
+from fgc_sim.nets.input_cloud import MIN_INPUT_POINTS, input_candidates, network_input, normal_neighbours, sample_input
 from fgc_sim.nets.scene_tables import SceneTable
 from fgc_sim.nets.targets import (
     CloudLabels,
@@ -53,7 +56,7 @@ from fgc_sim.training.augment import depth_noise, view_augmentation
 
 @dataclass
 class Sample:
-    points: torch.Tensor  # (N, 3) camera frame (augmented when the views are)
+    points: torch.Tensor  # (N, 3) camera frame (augmented when the views are); (N, 6) with normals
     labels: PreparedLabels
     shard: str
     view: int
@@ -77,6 +80,7 @@ class ShardViews:
         visible_radius: float | None = None,
         augment: bool = False,
         depth_noise: bool = False,
+        normals: bool = False,
     ):
         if metric not in ("fcm", "hpm"):
             raise ValueError(f"metric must be 'fcm' or 'hpm', not {metric!r}")
@@ -100,6 +104,7 @@ class ShardViews:
         self.visible_radius = visible_radius
         self.augment = augment
         self.depth_noise = depth_noise
+        self.normals = normals
         first = read_shard(self.shards[0])
         self.views_per_shard = int(first["points"].shape[0])
         self._labels: dict[str, ObjectLabels] = {}
@@ -108,6 +113,7 @@ class ShardViews:
         self._prepared: dict[int, PreparedLabels] = {}  # per shard, world frame
         self._visible: dict[int, torch.Tensor] = {}  # per sample index
         self._picks: dict[tuple[int, int], np.ndarray] = {}  # per (sample index, subsample)
+        self._normal_neighbours: dict[tuple[int, int], np.ndarray] = {}  # the same keys, with normals
 
     def __len__(self) -> int:
         return len(self.shards) * self.views_per_shard
@@ -211,6 +217,10 @@ class ShardViews:
         labels = prep.posed(torch.from_numpy(to_input.astype(np.float32)))
         labels.object_index = torch.from_numpy(shard["point_object"][view][pick].astype(np.int64))
         labels.candidate = candidate
-        return Sample(
-            torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)), labels, str(self.shards[k]), view, key
-        )
+        neighbours = None
+        if self.normals and key is not None:  # a fixed subsample: its normals' neighbour sets once
+            if key not in self._normal_neighbours:
+                self._normal_neighbours[key] = normal_neighbours(points)
+            neighbours = self._normal_neighbours[key]
+        inputs = network_input(points, self.normals, neighbours)
+        return Sample(torch.from_numpy(inputs), labels, str(self.shards[k]), view, key)

@@ -90,6 +90,7 @@ def render_card(
         f"{', D435 depth noise' if tc.get('depth_noise') else ''} |",
         f"| BatchNorm statistics | {_batchnorm(summary)} |",
         f"| seed features | {_seed_features(tc)} |",
+        f"| input per point | {_input_channels(tc)} |",
         f"| training crop frame, RD-head | {_crop_and_head(tc)} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
@@ -148,6 +149,12 @@ def _seed_features(tc: dict[str, Any]) -> str:
     if tc.get("seed_sa1_skip"):
         return "FP2 output plus the seed's own SA1 feature (`--seed-sa1-skip`)"
     return "FP2 output (GraspNet's)"
+
+
+def _input_channels(tc: dict[str, Any]) -> str:
+    if tc.get("input_normals"):
+        return "xyz and the cloud's estimated normal, also rotated into each crop (`--input-normals`)"
+    return "xyz (both papers')"
 
 
 def _matching(tc: dict[str, Any]) -> str:

@@ -122,6 +122,8 @@ class TrainConfig:
     bn_recalibration: int = 0
     #: ``NetConfig.seed_sa1_skip``: each seed also gets its own SA1 feature.
     seed_sa1_skip: bool = False
+    #: ``NetConfig.input_normals``: each input point carries its estimated surface normal.
+    input_normals: bool = False
     #: ``cpu`` preset only: the RD-head of ``WIDE_HEAD`` (32 points per crop, crop MLP 128-128,
     #: operation MLP 128-128) instead of the preset's 16 / 128 / 64-64. Why: on the 16-view
     #: memorisation set the narrow head is what limits the fit (docs/experiments/memorisation.md).
@@ -172,6 +174,7 @@ class TrainConfig:
             depth_classification=self.depth_classification,
             min_height=self.min_height,
             seed_sa1_skip=self.seed_sa1_skip,
+            input_normals=self.input_normals,
             centre_offset=self.matching == "slide",
             **wide,
         )
@@ -259,6 +262,7 @@ def training_views(cfg: TrainConfig, net_cfg: NetConfig) -> ShardViews:
         visible_radius=cfg.visible_radius,
         augment=cfg.augment,
         depth_noise=cfg.depth_noise,
+        normals=net_cfg.input_normals,
     )
 
 
