@@ -237,8 +237,9 @@ def test_network_policy_decode_options_reach_its_decode_config():
 
 @pytest.mark.parametrize("name", SHIPPED)  # every shipped name, each checked against its own folder
 def test_shipped_checkpoints_are_what_their_names_say(name):
-    """Each shipped checkpoint loads by name, is the model and label set its name says (all five
-    with the seed SA1 skip, as their cards and docs/networks.md say), and stays small."""
+    """Each shipped checkpoint loads by name, is the model and label set its name says (all
+    with the seed SA1 skip, as their cards and docs/networks.md say; the normal input exactly in
+    the ``-normals-`` pair), and stays small."""
     import json
 
     from fgc_sim.policies.network import SHIPPED, policies_dir
@@ -251,6 +252,7 @@ def test_shipped_checkpoints_are_what_their_names_say(name):
     assert cfg.model == {"fgc": "fgc", "graspnet": "baseline"}[family] and cfg.preset == "cpu"
     assert cfg.depth_classification == (family == "fgc" and "nodepth" not in name)
     assert cfg.seed_sa1_skip
+    assert cfg.input_normals == ("-normals-" in name)
     train_config = json.loads((folder / "summary.json").read_text())["train_config"]
     seed = int(name.split("seed")[1][0]) if "-seed" in name else 0
     assert train_config["labels"] == labels and train_config["seed"] == seed

@@ -98,6 +98,8 @@ SHIPPED = (
     "graspnet-v2-hpm",
     "graspnet-v2-fcm",
     "fgc-wide-nodepth-hpm",
+    "fgc-wide-normals-hpm",
+    "fgc-wide-normals-fcm",
 )
 
 
@@ -425,6 +427,11 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         "eval/hpm_vs_fcm_wide_box_single",
     ),
     ("steep-deep-clear-vertical-reach-box", ("fgc-wide-nodepth-hpm",), "eval/nodepth_wide_single"),
+    (
+        "steep-deep-clear-vertical-reach-box",
+        ("fgc-wide-normals-hpm", "fgc-wide-normals-fcm"),
+        "docs/experiments/input-normals.md, eval/input_normals",
+    ),
     ("steep-deep-clear-vertical-reach-box", ("graspnet-v2-hpm", "graspnet-v2-fcm"), "eval/graspnet_v2_box"),
 )
 
@@ -478,4 +485,12 @@ graspnet_v2_fcm_steep_deep_clear_vertical_reach_box = _variant_factory(
 fgc_wide_nodepth_hpm = _shipped_factory("fgc-wide-nodepth-hpm")
 fgc_wide_nodepth_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
     "fgc-wide-nodepth-hpm-steep-deep-clear-vertical-reach-box"
+)
+fgc_wide_normals_hpm = _shipped_factory("fgc-wide-normals-hpm")
+fgc_wide_normals_fcm = _shipped_factory("fgc-wide-normals-fcm")
+fgc_wide_normals_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "fgc-wide-normals-hpm-steep-deep-clear-vertical-reach-box"
+)
+fgc_wide_normals_fcm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "fgc-wide-normals-fcm-steep-deep-clear-vertical-reach-box"
 )

@@ -72,6 +72,15 @@ BUILTIN: dict[str, str] = {
     "fgc-wide-nodepth-hpm-steep-deep-clear-vertical-reach-box": (
         "fgc_sim.policies.network:fgc_wide_nodepth_hpm_steep_deep_clear_vertical_reach_box"
     ),
+    # the fgc-wide-* recipe with the cloud's normals as input (--input-normals), plain and with the final decode
+    "fgc-wide-normals-hpm": "fgc_sim.policies.network:fgc_wide_normals_hpm",
+    "fgc-wide-normals-fcm": "fgc_sim.policies.network:fgc_wide_normals_fcm",
+    "fgc-wide-normals-hpm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_normals_hpm_steep_deep_clear_vertical_reach_box"
+    ),
+    "fgc-wide-normals-fcm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_normals_fcm_steep_deep_clear_vertical_reach_box"
+    ),
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",
