@@ -39,7 +39,7 @@ CHOICES = ("network", "scene prior", "camera ray", "cloud normal", "random")
 def split_rates(model, data: Path, split: str, n_views: int) -> tuple[dict[str, float], int, float]:
     """Positive-view rate per choice, the number of seeds counted and distinct top views per seed."""
     cfg = model.cfg
-    ds = ShardViews(data, split, "hpm", cfg.num_points, seed=0, min_height=cfg.min_height)
+    ds = ShardViews(data, split, "hpm", cfg.num_points, seed=0, min_height=cfg.min_height, normals=cfg.input_normals)
     views = template_views(cfg.num_view)
     hits = dict.fromkeys(CHOICES, 0.0)
     seeds, distinct = 0, []

@@ -85,6 +85,8 @@ def test_the_crop_sees_each_points_normal_in_the_crop_frame():
             j = int(torch.cdist(p[None], xyz[0]).argmin())
             np.testing.assert_allclose(turned[:, s, k], rot[0, s].T @ normals[0, j], atol=1e-5)
             np.testing.assert_allclose(g[0, 6:, s, 0, k], features[0, :, j], atol=1e-6)
+    with pytest.raises(ValueError, match="do not match the points"):  # e.g. the input's normals, not the SA1 points'
+        crop.group(centres, rot, xyz, features, normals[:, :150])
     with pytest.raises(ValueError, match="needs point normals"):
         crop.group(centres, rot, xyz, features)
     with pytest.raises(ValueError, match="takes no point normals"):
@@ -110,6 +112,15 @@ def test_a_network_with_normals_reads_them_in_the_backbone_and_the_crop():
     assert not torch.allclose(out["grasp_score"], other["grasp_score"])
     with pytest.raises(ValueError, match=r"\(B, N, 6\)"):
         net(x[..., :3])
+    # the crop reads each SA1 point's own input normal, rotated into the crop frame
+    sa1_normals = out["input_normals"].gather(1, out["sa1_inds"][..., None].expand(-1, -1, 3))
+    g = net.crop.group(out["crop_center"], out["crop_rot"], out["sa1_xyz"], out["sa1_features"], sa1_normals)
+    local, turned = g[0, :3, :, 0], g[0, 3:6, :, 0]  # (3, S, K)
+    for s in range(0, cfg.num_seed, 37):
+        k = 0
+        p = out["crop_rot"][0, s] @ local[:, s, k] + out["crop_center"][0, s]
+        j = int(torch.cdist(p[None], out["sa1_xyz"][0]).argmin())
+        torch.testing.assert_close(turned[:, s, k], out["crop_rot"][0, s].T @ sa1_normals[0, j], atol=1e-5, rtol=0)
     old = net.checkpoint()
     old["config"] = {k: v for k, v in old["config"].items() if k != "input_normals"}
     old["state_dict"] = build_model(make_config("fgc", "cpu", num_points=1024)).state_dict()

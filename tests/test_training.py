@@ -177,14 +177,17 @@ def test_training_samples_follow_the_table_cut(tiny_data: Path):
 def test_a_network_with_input_normals_trains_and_plans(tiny_data: Path, tmp_path: Path):
     """``--input-normals``: training samples carry unit normals facing the camera (the bank's cached
     neighbour sets under augmentation and noise), the run trains, and its checkpoint plans rows."""
+    from fgc_sim.nets.input_cloud import network_input
     from fgc_sim.training.data import ShardViews
 
     views = ShardViews(tiny_data, "train", "hpm", 3000, seed=0, bank=2, augment=True, depth_noise=True, normals=True)
-    for epoch in (0, 2):  # the second use of the same bank key reuses its neighbour sets
+    for epoch, keys in ((0, 1), (2, 1), (1, 2)):  # epoch 2 reuses epoch 0's subsample and neighbour sets
         x = views.sample(1, epoch).points.numpy()
-        assert x.shape == (3000, 6)
+        assert x.shape == (3000, 6) and len(views._normal_neighbours) == keys
         np.testing.assert_allclose(np.linalg.norm(x[:, 3:], axis=1), 1.0, atol=1e-5)
         assert (np.einsum("ij,ij->i", x[:, 3:], -x[:, :3]) >= 0).all()  # towards the camera at the origin
+        fresh = network_input(x[:, :3], True)[:, 3:]  # neighbours found anew on these noisy, moved points
+        assert np.median(np.einsum("ij,ij->i", x[:, 3:], fresh)) > 0.99
     cfg = TrainConfig(data=str(tiny_data), epochs=1, labels="hpm", input_normals=True, bank=2, augment=True)
     summary = train(cfg, tmp_path / "run", progress=False)
     assert np.isfinite(summary["final_loss"])

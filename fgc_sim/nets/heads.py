@@ -113,6 +113,8 @@ class CloudCrop(nn.Module):
         c = self.cfg
         if (normals is not None) != self.normals:
             raise ValueError(f"this crop {'needs' if self.normals else 'takes no'} point normals")
+        if normals is not None and normals.shape[:2] != xyz.shape[:2]:  # one normal per crop source point
+            raise ValueError(f"normals {tuple(normals.shape)} do not match the points {tuple(xyz.shape)}")
         idx = po.cylinder_query(c.radius, c.hmin, list(c.hmax), c.nsample, xyz, centres, rot)  # (B, S, H, K)
         d = po.group_points(xyz.transpose(1, 2).contiguous(), idx) - centres.transpose(1, 2)[..., None, None]
         parts = [torch.einsum("bsij,bishk->bjshk", rot.to(d.dtype), d)]

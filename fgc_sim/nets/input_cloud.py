@@ -70,7 +70,8 @@ def normal_neighbours(points: np.ndarray) -> np.ndarray:
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     k = min(NORMAL_NEIGHBOURS, len(pts))
-    return np.asarray(cKDTree(pts).query(pts, k=k)[1]).reshape(len(pts), k)
+    # int32: a training run keeps one (N, k) table per fixed subsample (half the memory of int64)
+    return np.asarray(cKDTree(pts).query(pts, k=k)[1], dtype=np.int32).reshape(len(pts), k)
 
 
 def network_input(points: np.ndarray, normals: bool, neighbours: np.ndarray | None = None) -> np.ndarray:
