@@ -43,6 +43,25 @@ def test_normals_of_a_plane_face_the_camera():
     assert xyz.shape == (len(pts), 3)
 
 
+def test_repeated_points_get_the_normals_of_their_distinct_neighbours():
+    """A view drawn with repeats (fewer points stored than the input takes): a point's neighbours
+    are distinct points, not its own copies, so every copy gets the plane's normal; a cloud
+    without repeats gets the plain nearest-neighbour search."""
+    from scipy.spatial import cKDTree
+
+    normal = np.array([0.2, 0.1, -1.0]) / np.linalg.norm([0.2, 0.1, -1.0])
+    plane = _plane(normal, n=200)
+    repeated = np.repeat(plane, 25, axis=0)[np.random.default_rng(3).permutation(200 * 25)]
+    neighbours = normal_neighbours(repeated)
+    assert neighbours.shape == (len(repeated), NORMAL_NEIGHBOURS)
+    for i in range(0, len(repeated), 97):  # first column: the point or a copy of it; the rest distinct
+        np.testing.assert_array_equal(repeated[neighbours[i, 0]], repeated[i])
+        assert len(np.unique(repeated[neighbours[i]], axis=0)) == NORMAL_NEIGHBOURS
+    x = network_input(repeated, True)
+    np.testing.assert_allclose(x[:, 3:], np.broadcast_to(normal, (len(repeated), 3)), atol=1e-4)
+    np.testing.assert_array_equal(normal_neighbours(plane), cKDTree(plane).query(plane, k=NORMAL_NEIGHBOURS)[1])
+
+
 def test_normals_follow_a_mirror_and_tilt_of_the_camera_frame():
     """Training computes the normals after GraspNet's augmentation; cached neighbour sets stay valid
     under it, and the normals come out as the map applied to the unaugmented ones."""

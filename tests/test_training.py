@@ -188,6 +188,10 @@ def test_a_network_with_input_normals_trains_and_plans(tiny_data: Path, tmp_path
         assert (np.einsum("ij,ij->i", x[:, 3:], -x[:, :3]) >= 0).all()  # towards the camera at the origin
         fresh = network_input(x[:, :3], True)[:, 3:]  # neighbours found anew on these noisy, moved points
         assert np.median(np.einsum("ij,ij->i", x[:, 3:], fresh)) > 0.99
+    unbanked = ShardViews(tiny_data, "train", "hpm", 3000, seed=0, bank=0, augment=True, depth_noise=True, normals=True)
+    x = unbanked.sample(1, 0).points.numpy()  # fresh subsamples: neighbour sets found per sample, none cached
+    assert not unbanked._normal_neighbours
+    assert np.median(np.einsum("ij,ij->i", x[:, 3:], network_input(x[:, :3], True)[:, 3:])) > 0.99
     cfg = TrainConfig(data=str(tiny_data), epochs=1, labels="hpm", input_normals=True, bank=2, augment=True)
     summary = train(cfg, tmp_path / "run", progress=False)
     assert np.isfinite(summary["final_loss"])

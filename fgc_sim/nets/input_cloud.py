@@ -63,15 +63,26 @@ def input_indices(
 
 
 def normal_neighbours(points: np.ndarray) -> np.ndarray:
-    """Each point's ``NORMAL_NEIGHBOURS`` nearest points of ``points`` (N, k indices, itself first).
+    """Each point's ``NORMAL_NEIGHBOURS`` nearest distinct points of ``points`` (N, k indices, itself
+    or its first copy first).
 
+    Distinct: a view the camera saw little of is stored with repeated points and drawn with
+    repeats (``sample_input``), and a point's nearest neighbours would then be its own copies, a
+    degenerate patch whose principal axes are arbitrary. Repeats are searched once and every
+    copy gets the neighbours of the first; a cloud without repeats gets exactly the plain search.
     Unchanged by a rigid motion (or mirror) of the cloud, so a training subsample's can be
     computed once and reused under its augmentations.
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    k = min(NORMAL_NEIGHBOURS, len(pts))
+    distinct, first, copy_of = np.unique(pts, axis=0, return_index=True, return_inverse=True)
+    if len(distinct) == len(pts):
+        distinct, first, copy_of = pts, None, None
+    k = min(NORMAL_NEIGHBOURS, len(distinct))
+    found = np.asarray(cKDTree(distinct).query(distinct, k=k)[1]).reshape(len(distinct), k)
+    if first is not None:
+        found = first[found][np.asarray(copy_of).reshape(-1)]
     # int32: a training run keeps one (N, k) table per fixed subsample (half the memory of int64)
-    return np.asarray(cKDTree(pts).query(pts, k=k)[1], dtype=np.int32).reshape(len(pts), k)
+    return np.asarray(found, dtype=np.int32)
 
 
 def network_input(points: np.ndarray, normals: bool, neighbours: np.ndarray | None = None) -> np.ndarray:

@@ -21,7 +21,8 @@ Three choices, all off by default (the first scheme):
   point, drawn per (epoch, sample);
 - ``normals``: each input point also carries its estimated normal
   (``fgc_sim.nets.input_cloud.network_input``, after the noise and the augmentation, as
-  the policy computes it on the evaluation camera's cloud).
+  the policy computes it on the evaluation camera's cloud; each point's neighbours are
+  found among the drawn points before the noise, where repeats are exact and skipped).
 
 Each shard's labels are prepared once (cleaned score tables, world frame) and kept in
 memory in half precision, the big tables as each object's own (shared by every scene that
@@ -218,9 +219,15 @@ class ShardViews:
         labels.object_index = torch.from_numpy(shard["point_object"][view][pick].astype(np.int64))
         labels.candidate = candidate
         neighbours = None
-        if self.normals and key is not None:  # a fixed subsample: its normals' neighbour sets once
-            if key not in self._normal_neighbours:
-                self._normal_neighbours[key] = normal_neighbours(points)
-            neighbours = self._normal_neighbours[key]
+        if self.normals:
+            # Neighbour sets of the drawn points before the noise: the surface's own neighbours, and a
+            # point stored or drawn twice is still an exact repeat there (normal_neighbours skips it).
+            # A fixed subsample's are computed once: they do not change under the augmentation.
+            if key is None:
+                neighbours = normal_neighbours(cloud[pick])
+            else:
+                if key not in self._normal_neighbours:
+                    self._normal_neighbours[key] = normal_neighbours(cloud[pick])
+                neighbours = self._normal_neighbours[key]
         inputs = network_input(points, self.normals, neighbours)
         return Sample(torch.from_numpy(inputs), labels, str(self.shards[k]), view, key)
