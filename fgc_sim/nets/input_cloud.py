@@ -75,11 +75,12 @@ def normal_neighbours(points: np.ndarray) -> np.ndarray:
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     distinct, first, copy_of = np.unique(pts, axis=0, return_index=True, return_inverse=True)
-    if len(distinct) == len(pts):
-        distinct, first, copy_of = pts, None, None
+    repeats = len(distinct) < len(pts)
+    if not repeats:
+        distinct = pts  # the plain search, in the cloud's own order
     k = min(NORMAL_NEIGHBOURS, len(distinct))
     found = np.asarray(cKDTree(distinct).query(distinct, k=k)[1]).reshape(len(distinct), k)
-    if first is not None:
+    if repeats:
         found = first[found][np.asarray(copy_of).reshape(-1)]
     # int32: a training run keeps one (N, k) table per fixed subsample (half the memory of int64)
     return np.asarray(found, dtype=np.int32)
