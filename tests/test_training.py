@@ -414,9 +414,10 @@ def test_model_card_train_command_reproduces_the_run_config():
 
 
 def test_model_card_cli_ships_a_run_with_its_ap_and_names_a_missing_row(
-    trained: Path, tiny_data: Path, tmp_path: Path, capsys
+    trained: Path, tiny_data: Path, tmp_path: Path, capsys, monkeypatch
 ):
-    """``python -m fgc_sim.training.model_card`` writes nothing when an ap.json lacks the policy's row."""
+    """``python -m fgc_sim.training.model_card`` writes nothing when an ap.json lacks the policy's row;
+    a dataset folder given relative (``data/sim-real-x8``) is the one its commands name."""
     from fgc_sim.training.model_card import main
 
     row = {"test_seen": {"mAP": 7.0, "AP0.3": 8.0, "AP0.7": 2.0, "views": 4}}
@@ -432,6 +433,11 @@ def test_model_card_cli_ships_a_run_with_its_ap_and_names_a_missing_row(
         "--epochs 2 --data data/sim --out runs/fgc-hpm" in card
         and "| AP test_seen (HPM ground truth, mesh) | mAP 7.00" in card
     )
+    monkeypatch.chdir(tiny_data.parent)
+    relative = ["--run", str(trained), "--name", "fgc-hpm", "--data", tiny_data.name, "--dest", str(tmp_path / "card2")]
+    assert main(relative) == 0
+    card = (tmp_path / "card2" / "README.md").read_text()
+    assert f"fgc-sim-dataset --out {tiny_data.name} " in card and f"--data {tiny_data.name} --out runs/fgc-hpm" in card
 
 
 def test_step_schedule_follows_the_run_length_not_the_epoch():

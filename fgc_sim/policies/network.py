@@ -83,6 +83,9 @@ from fgc_sim.policies.reach import reachable_first
 #: (docs/experiments/memorisation.md, "Which head costs the mAP"). ``graspnet-v2-*``: the GraspNet
 #: baseline trained by the same recipe (its preset head; ``--wide-head`` widens FGC's only).
 #: ``fgc-wide-nodepth-hpm``: the "Ours (no depth)" ablation by the ``fgc-wide-*`` recipe.
+#: ``fgc-wide-normals-*``: the ``fgc-wide-*`` recipe with the cloud's normals as input
+#: (docs/experiments/input-normals.md); ``fgc-wide-normals-x8-*``: the same trained on 3x the
+#: procedural training objects (``data/sim-real-x8``, docs/experiments/normals-more-shapes.md).
 SHIPPED = (
     "fgc-hpm",
     "fgc-fcm",
@@ -100,6 +103,8 @@ SHIPPED = (
     "fgc-wide-nodepth-hpm",
     "fgc-wide-normals-hpm",
     "fgc-wide-normals-fcm",
+    "fgc-wide-normals-x8-hpm",
+    "fgc-wide-normals-x8-fcm",
 )
 
 
@@ -432,6 +437,11 @@ _REGISTERED: tuple[tuple[str, tuple[str, ...], str], ...] = (
         ("fgc-wide-normals-hpm", "fgc-wide-normals-fcm"),
         "docs/experiments/input-normals.md, eval/input_normals",
     ),
+    (
+        "steep-deep-clear-vertical-reach-box",
+        ("fgc-wide-normals-x8-hpm", "fgc-wide-normals-x8-fcm"),
+        "docs/experiments/normals-more-shapes.md, eval/normals_x8",
+    ),
     ("steep-deep-clear-vertical-reach-box", ("graspnet-v2-hpm", "graspnet-v2-fcm"), "eval/graspnet_v2_box"),
 )
 
@@ -493,4 +503,12 @@ fgc_wide_normals_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
 )
 fgc_wide_normals_fcm_steep_deep_clear_vertical_reach_box = _variant_factory(
     "fgc-wide-normals-fcm-steep-deep-clear-vertical-reach-box"
+)
+fgc_wide_normals_x8_hpm = _shipped_factory("fgc-wide-normals-x8-hpm")
+fgc_wide_normals_x8_fcm = _shipped_factory("fgc-wide-normals-x8-fcm")
+fgc_wide_normals_x8_hpm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "fgc-wide-normals-x8-hpm-steep-deep-clear-vertical-reach-box"
+)
+fgc_wide_normals_x8_fcm_steep_deep_clear_vertical_reach_box = _variant_factory(
+    "fgc-wide-normals-x8-fcm-steep-deep-clear-vertical-reach-box"
 )

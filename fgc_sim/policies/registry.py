@@ -81,6 +81,15 @@ BUILTIN: dict[str, str] = {
     "fgc-wide-normals-fcm-steep-deep-clear-vertical-reach-box": (
         "fgc_sim.policies.network:fgc_wide_normals_fcm_steep_deep_clear_vertical_reach_box"
     ),
+    # the same with 3x the procedural training objects (data/sim-real-x8), plain and with the final decode
+    "fgc-wide-normals-x8-hpm": "fgc_sim.policies.network:fgc_wide_normals_x8_hpm",
+    "fgc-wide-normals-x8-fcm": "fgc_sim.policies.network:fgc_wide_normals_x8_fcm",
+    "fgc-wide-normals-x8-hpm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_normals_x8_hpm_steep_deep_clear_vertical_reach_box"
+    ),
+    "fgc-wide-normals-x8-fcm-steep-deep-clear-vertical-reach-box": (
+        "fgc_sim.policies.network:fgc_wide_normals_x8_fcm_steep_deep_clear_vertical_reach_box"
+    ),
     "network": "fgc_sim.policies.network:NetworkPolicy",  # --policy-arg checkpoint=PATH
     # Peer detector; needs the cgn extra (see fgc_sim.policies.contact_graspnet); research-only weights.
     "contact-graspnet": "fgc_sim.policies.contact_graspnet:ContactGraspNetPolicy",

@@ -264,7 +264,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = json.loads((args.run / "summary.json").read_text())
         dataset = json.loads((args.data / "dataset.json").read_text())["config"]
-        data_dir = "data/sim-real" if dataset.get("real_objects") else "data/sim"
+        # the folder as given (data/sim-real-x8, ...); an absolute one by the dataset's usual name
+        data_dir = args.data.as_posix() if not args.data.is_absolute() else None
+        data_dir = data_dir or ("data/sim-real" if dataset.get("real_objects") else "data/sim")
         commands = [
             "pip install torch==2.13.0 -e .",
             dataset_command(dataset, data_dir),
