@@ -438,6 +438,12 @@ def test_model_card_cli_ships_a_run_with_its_ap_and_names_a_missing_row(
     assert main(relative) == 0
     card = (tmp_path / "card2" / "README.md").read_text()
     assert f"fgc-sim-dataset --out {tiny_data.name} " in card and f"--data {tiny_data.name} --out runs/fgc-hpm" in card
+    renamed = [*relative[:-1], str(tmp_path / "card3"), "--ap", str(ap), "--ap-row", "fgc-hpm"]
+    renamed[3] = "fgc-wide-hpm"  # shipped under another name than the one its AP row was written under
+    assert (
+        main(renamed) == 0
+        and "| AP test_seen (HPM ground truth, mesh) | mAP 7.00" in (tmp_path / "card3" / "README.md").read_text()
+    )
 
 
 def test_step_schedule_follows_the_run_length_not_the_epoch():

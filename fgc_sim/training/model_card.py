@@ -255,7 +255,12 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         action="append",
         default=[],
-        help="an fgc-sim-ap ap.json whose row named --name goes into the card (repeatable)",
+        help="an fgc-sim-ap ap.json whose row named --name (or --ap-row) goes into the card (repeatable)",
+    )
+    p.add_argument(
+        "--ap-row",
+        default=None,
+        help="the row of --ap to take when the run was evaluated under another name (its run folder's, say)",
     )
     p.add_argument("--dest", type=Path, default=None, help="default: policies/<name> in the project")
     args = p.parse_args(argv)
@@ -274,11 +279,12 @@ def main(argv: list[str] | None = None) -> int:
             f"mkdir -p policies/{args.name} && cp runs/{args.name}/model.pt policies/{args.name}/",
         ]
         ap = {}
+        row = args.ap_row or args.name
         for path in args.ap:
             table = json.loads(path.read_text())
-            if args.name not in table["results"]:
-                raise ValueError(f"{path} has no row named {args.name!r} (rows: {', '.join(table['results'])})")
-            ap[table["scoring"]] = table["results"][args.name]
+            if row not in table["results"]:
+                raise ValueError(f"{path} has no row named {row!r} (rows: {', '.join(table['results'])})")
+            ap[table["scoring"]] = table["results"][row]
         dest = ship(args.run, args.dest or policies_dir() / args.name, args.name, commands, args.data, ap)
     except (FileNotFoundError, ValueError, KeyError) as exc:
         print(f"model_card: {exc}", file=sys.stderr)
