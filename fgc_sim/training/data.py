@@ -218,16 +218,15 @@ class ShardViews:
         labels = prep.posed(torch.from_numpy(to_input.astype(np.float32)))
         labels.object_index = torch.from_numpy(shard["point_object"][view][pick].astype(np.int64))
         labels.candidate = candidate
+        # Neighbour sets of the drawn points before the noise: the surface's own neighbours, and a
+        # point stored or drawn twice is still an exact repeat there (normal_neighbours skips it).
+        # A fixed subsample's are computed once: they do not change under the augmentation.
         neighbours = None
-        if self.normals:
-            # Neighbour sets of the drawn points before the noise: the surface's own neighbours, and a
-            # point stored or drawn twice is still an exact repeat there (normal_neighbours skips it).
-            # A fixed subsample's are computed once: they do not change under the augmentation.
-            if key is None:
-                neighbours = normal_neighbours(cloud[pick])
-            else:
-                if key not in self._normal_neighbours:
-                    self._normal_neighbours[key] = normal_neighbours(cloud[pick])
-                neighbours = self._normal_neighbours[key]
+        if self.normals and key is None:
+            neighbours = normal_neighbours(cloud[pick])
+        elif self.normals:
+            if key not in self._normal_neighbours:
+                self._normal_neighbours[key] = normal_neighbours(cloud[pick])
+            neighbours = self._normal_neighbours[key]
         inputs = network_input(points, self.normals, neighbours)
         return Sample(torch.from_numpy(inputs), labels, str(self.shards[k]), view, key)

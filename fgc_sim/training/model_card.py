@@ -270,8 +270,8 @@ def main(argv: list[str] | None = None) -> int:
         summary = json.loads((args.run / "summary.json").read_text())
         dataset = json.loads((args.data / "dataset.json").read_text())["config"]
         # the folder as given (data/sim-real-x8, ...); an absolute one by the dataset's usual name
-        data_dir = args.data.as_posix() if not args.data.is_absolute() else None
-        data_dir = data_dir or ("data/sim-real" if dataset.get("real_objects") else "data/sim")
+        usual = "data/sim-real" if dataset.get("real_objects") else "data/sim"
+        data_dir = usual if args.data.is_absolute() else args.data.as_posix()
         commands = [
             "pip install torch==2.13.0 -e .",
             dataset_command(dataset, data_dir),
