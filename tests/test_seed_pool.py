@@ -82,3 +82,29 @@ def test_a_seeds_runs_joined_by_plus_pool_their_attempts_and_narrow_its_interval
     assert both.seeds[0].ci[1] - both.seeds[0].ci[0] < alone.seeds[0].ci[1] - alone.seeds[0].ci[0]
     with pytest.raises(ValueError, match="no run holds clutter"):
         seed_pool.pool_results([(f"{r0}+{r1}", "A", "B")], protocol="clutter")
+
+
+def test_an_alias_pools_one_networks_runs_under_two_names(tmp_path: Path, capsys):
+    r0 = _results(tmp_path / "r0" / "results.json", 0.3, 0.6, 0, mkdir=True)
+    r1 = _results(tmp_path / "r1" / "results.json", 0.3, 0.6, 1, mkdir=True)
+    renamed = json.loads(Path(r1).read_text())
+    for policy, name in zip(renamed["policies"], ("A-registered", "B-registered")):
+        policy["label"] = name
+    Path(r1).write_text(json.dumps(renamed))
+    same = seed_pool.pool_results(
+        [(f"{r0}+{r1}", "A", "B")], n_boot=10, aliases={"A-registered": "A", "B-registered": "B"}
+    )
+    first, second = (
+        seed_pool.pool_results([(r, a, b)], n_boot=10).mean_difference
+        for r, a, b in ((r0, "A", "B"), (r1, "A-registered", "B-registered"))
+    )
+    assert same.seeds[0].pairs == 80
+    assert same.mean_difference == pytest.approx((first + second) / 2)
+    with pytest.raises(SystemExit) as exc:
+        seed_pool.main([f"{r0}+{r1}:A:B"])
+    assert exc.value.code == 2 and "no policy 'A'" in capsys.readouterr().err
+    args = [f"{r0}+{r1}:A:B", "--alias", "A-registered=A", "--alias", "B-registered=B"]
+    assert seed_pool.main(args) == 0
+    with pytest.raises(SystemExit) as exc:
+        seed_pool.main([f"{r0}:A:B", "--alias", "A-registered"])
+    assert exc.value.code == 2 and "expected LABEL=AS" in capsys.readouterr().err

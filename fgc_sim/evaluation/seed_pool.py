@@ -22,7 +22,9 @@ per seed, and pools the named policy pair in each (single objects: success; clut
 attempt's success rate over its rounds). A seed may bring several runs (``a.json+b.json``,
 e.g. the same protocol at other master seeds ``--seed``): their attempts are concatenated,
 each run's attempts kept apart, so more attempts per seed narrow the attempt part of the
-interval; each run counts for the protocols it holds. ``python -m
+interval; each run counts for the protocols it holds; where one network ran under two names (its
+registered name at one master seed, an ad-hoc one at another), ``--alias LABEL=AS`` reads the one
+as the other. ``python -m
 fgc_sim.evaluation.seed_pool`` prints the Markdown table (see ``--help``).
 """
 
@@ -32,7 +34,7 @@ import argparse
 import functools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -155,9 +157,11 @@ def _parse(path: str, mtime_ns: int) -> dict[str, Any]:
     return json.loads(Path(path).read_text(encoding="utf-8"))
 
 
-def _policy(results: dict[str, Any], label: str, path: str) -> dict[str, Any]:
+def _policy(results: dict[str, Any], label: str, path: str, aliases: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """The policy ``label`` of a results file: by its label, its name, or a label ``aliases`` maps to it."""
+    aliases = aliases or {}
     for p in results["policies"]:
-        if p["label"] == label or p.get("name") == label:
+        if label in (p["label"], p.get("name"), aliases.get(p["label"])):
             return p
     have = ", ".join(p["label"] for p in results["policies"])
     raise ValueError(f"{path}: no policy {label!r} (it holds {have})")
@@ -167,10 +171,12 @@ def _policy(results: dict[str, Any], label: str, path: str) -> dict[str, Any]:
 RUN_SEPARATOR = "+"
 
 
-def _paired_run(path: str, a: str, b: str, protocol: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _paired_run(
+    path: str, a: str, b: str, protocol: str, aliases: Mapping[str, str] | None = None
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """A's and B's outcomes on the attempts of one run, and each attempt's stratum (object or scene)."""
     results = _read_results(path)
-    pa, pb = _policy(results, a, path), _policy(results, b, path)
+    pa, pb = _policy(results, a, path, aliases), _policy(results, b, path, aliases)
     if protocol not in pa or protocol not in pb:
         raise ValueError(f"{path}: {a} or {b} has no {protocol} results")
     ra, rb = pa[protocol]["records"], pb[protocol]["records"]
@@ -181,16 +187,22 @@ def _paired_run(path: str, a: str, b: str, protocol: str) -> tuple[np.ndarray, n
     return va, vb, [str(key[0]) for key in keys]
 
 
-def pool_results(runs: Sequence[tuple[str, str, str]], protocol: str = "single", **kwargs: Any) -> PooledDifference:
+def pool_results(
+    runs: Sequence[tuple[str, str, str]],
+    protocol: str = "single",
+    aliases: Mapping[str, str] | None = None,
+    **kwargs: Any,
+) -> PooledDifference:
     """``runs``: (results.json path or paths joined by ``+``, policy A, policy B) per training
-    seed; B minus A pooled."""
+    seed; B minus A pooled. ``aliases`` maps a label in some file to the label the run names
+    (one network evaluated under two names, e.g. its registered name at another master seed)."""
     diffs, strata, labels, rates = [], [], [], []
     for spec, a, b in runs:
         # A seed's runs each bring the protocols they ran (e.g. single-only runs beside a full one).
-        paths = [path for path in str(spec).split(RUN_SEPARATOR) if _has(path, a, b, protocol)]
+        paths = [path for path in str(spec).split(RUN_SEPARATOR) if _has(path, a, b, protocol, aliases)]
         if not paths:
             raise ValueError(f"{spec}: no run holds {protocol} results of both {a} and {b}")
-        parts = [_paired_run(path, a, b, protocol) for path in paths]
+        parts = [_paired_run(path, a, b, protocol, aliases) for path in paths]
         va = np.concatenate([part[0] for part in parts])
         vb = np.concatenate([part[1] for part in parts])
         diffs.append(vb - va)
@@ -203,10 +215,12 @@ def pool_results(runs: Sequence[tuple[str, str, str]], protocol: str = "single",
     return pool_differences(diffs, strata, labels, a0, b0, protocol, rates, **kwargs)
 
 
-def _has(spec: str, a: str, b: str, protocol: str) -> bool:
+def _has(spec: str, a: str, b: str, protocol: str, aliases: Mapping[str, str] | None = None) -> bool:
     """Some run of ``spec`` holds ``protocol`` results of both policies (each run names both)."""
-    paths = spec.split(RUN_SEPARATOR)
-    policies = [(_policy(_read_results(path), a, path), _policy(_read_results(path), b, path)) for path in paths]
+    policies = [
+        (_policy(_read_results(path), a, path, aliases), _policy(_read_results(path), b, path, aliases))
+        for path in spec.split(RUN_SEPARATOR)
+    ]
     return any(protocol in pa and protocol in pb for pa, pb in policies)
 
 
@@ -256,7 +270,21 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", help="also write the Markdown here and the numbers as JSON beside it")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    parser.add_argument(
+        "--alias",
+        action="append",
+        default=[],
+        metavar="LABEL=AS",
+        help="read policy LABEL in any results file as AS (one network run under two names, e.g. its "
+        "registered name in a run at another --seed); repeatable",
+    )
     args = parser.parse_args(argv)
+    aliases = {}
+    for item in args.alias:
+        label, sep, target = item.partition("=")
+        if not sep or not label or not target:
+            parser.error(f"--alias {item!r}: expected LABEL=AS")
+        aliases[label] = target
     runs = []
     for spec in args.runs:
         parts = spec.rsplit(":", 2)
@@ -264,10 +292,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"{spec!r}: expected RESULTS:A:B")
         runs.append((parts[0], parts[1], parts[2]))
     try:
-        protocols = [p for p in ("single", "clutter") if all(_has(path, a, b, p) for path, a, b in runs)]
+        protocols = [p for p in ("single", "clutter") if all(_has(path, a, b, p, aliases) for path, a, b in runs)]
         if not protocols:
             raise ValueError("no protocol that every run holds for both policies")
-        pooled = [pool_results(runs, protocol, seed=args.seed) for protocol in protocols]
+        pooled = [pool_results(runs, protocol, aliases, seed=args.seed) for protocol in protocols]
     except (OSError, ValueError, KeyError) as exc:
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
     text = render(pooled)
