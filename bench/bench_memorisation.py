@@ -243,15 +243,13 @@ def learning_curve(
 
 def plot_curve(run: Path, points: list[dict], ceiling_map: float, heuristic_map: float) -> None:
     """``run/curve.png``: mAP of the snapshots against steps over the loss of ``run/loss.csv``."""
-    import csv
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with open(run / "loss.csv", newline="") as fh:
-        log = [(int(r["step"]), float(r["loss"])) for r in csv.DictReader(fh)]
+    from fgc_sim.training.trainer import plot_loss_on_twin_axis
+
     fig, ax = plt.subplots(figsize=(7, 4))
     trained = [p for p in points if p["bn"] == "as trained"]
     ax.plot([p["step"] for p in trained], [p["mAP"] for p in trained], "o-", label="mesh mAP (snapshots)")
@@ -262,10 +260,7 @@ def plot_curve(run: Path, points: list[dict], ceiling_map: float, heuristic_map:
     ax.set_xlabel("optimiser step")
     ax.set_ylabel("mesh mAP on the 16 training views (%)")
     ax.set_ylim(0, 100)
-    twin = ax.twinx()
-    k = max(1, len(log) // 400)  # thin the per-step log for the plot
-    twin.plot([s for s, _ in log[::k]], [v for _, v in log[::k]], c="tab:green", alpha=0.35, lw=0.8)
-    twin.set_ylabel("training loss", color="tab:green")
+    plot_loss_on_twin_axis(ax, run / "loss.csv")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(f"{run.name}: memorisation learning curve")
     fig.tight_layout()

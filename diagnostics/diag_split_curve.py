@@ -20,7 +20,6 @@ the training loss, with the reference policy's mAP per split as dashed lines).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import shlex
 import sys
@@ -31,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from fgc_sim.cache import atomic_write  # noqa: E402
 from fgc_sim.evaluation.ap import SPLITS, evaluate_ap  # noqa: E402
 from fgc_sim.policies.network import NetworkPolicy  # noqa: E402
+from fgc_sim.training.trainer import plot_loss_on_twin_axis, snapshot_path  # noqa: E402
 
 SPLIT_COLOURS = {"test_seen": "tab:blue", "test_similar": "tab:orange", "test_novel": "tab:red"}
 
@@ -38,7 +38,7 @@ SPLIT_COLOURS = {"test_seen": "tab:blue", "test_similar": "tab:orange", "test_no
 def snapshot_steps(run: Path) -> list[tuple[int, Path]]:
     """``(step, path)`` of every ``snapshots/step_NNNNNNN.pt`` in ``run``, by step."""
     found = []
-    for path in (run / "snapshots").glob("step_*.pt"):
+    for path in snapshot_path(run, 0).parent.glob("step_*.pt"):
         stem = path.stem.removeprefix("step_")
         if stem.isdigit():
             found.append((int(stem), path))
@@ -111,14 +111,7 @@ def plot(run: Path, points: list[dict], reference: tuple[str, dict[str, float]] 
         ax.plot([], [], "--", c="grey", lw=0.8, label=reference[0])
     ax.set_xlabel("optimiser step")
     ax.set_ylabel("mesh mAP on the test views (%)")
-    loss_file = run / "loss.csv"
-    if loss_file.exists():
-        with open(loss_file, newline="") as fh:
-            log = [(int(r["step"]), float(r["loss"])) for r in csv.DictReader(fh)]
-        twin = ax.twinx()
-        k = max(1, len(log) // 400)  # thin the per-step log for the plot
-        twin.plot([s for s, _ in log[::k]], [v for _, v in log[::k]], c="tab:green", alpha=0.3, lw=0.8)
-        twin.set_ylabel("training loss", color="tab:green")
+    plot_loss_on_twin_axis(ax, run / "loss.csv", alpha=0.3)
     ax.legend(loc="lower right", fontsize=7)
     ax.set_title(f"{run.name}: mesh mAP on the test splits against steps")
     fig.tight_layout()

@@ -526,6 +526,20 @@ def _append_csv(path: Path, rows: list[dict[str, float]]) -> None:
         writer.writerows(rows)
 
 
+def plot_loss_on_twin_axis(ax: Any, csv_path: Path, alpha: float = 0.35, max_points: int = 400) -> None:
+    """A run's training loss (its ``loss.csv``) on a second y axis of ``ax``, thinned to about
+    ``max_points``: learning curves (mAP against steps) are read against it. Nothing is drawn
+    when the run has no log."""
+    if not csv_path.exists():
+        return
+    with open(csv_path, newline="") as fh:
+        log = [(int(r["step"]), float(r["loss"])) for r in csv.DictReader(fh)]
+    k = max(1, len(log) // max_points)
+    twin = ax.twinx()
+    twin.plot([s for s, _ in log[::k]], [v for _, v in log[::k]], c="tab:green", alpha=alpha, lw=0.8)
+    twin.set_ylabel("training loss", color="tab:green")
+
+
 def plot_losses(csv_path: Path, png_path: Path) -> None:
     if not csv_path.exists():
         return
