@@ -27,7 +27,7 @@ import numpy as np
 
 from fgc_sim.control.executor import ExecutorConfig
 from fgc_sim.evaluation.records import FILE_NAME, read_log
-from fgc_sim.grasp.grasp_row import WIDTH
+from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, WIDTH
 from fgc_sim.sim.robot import MAX_WIDTH
 
 #: Half-band about the opening's half-width within which a contact is on a pad's face (m).
@@ -72,9 +72,35 @@ def classify(entry: dict[str, Any], open_margin: float) -> dict[str, Any]:
     }
 
 
+def executed_table(rounds: list[dict[str, Any]]) -> list[str]:
+    """Markdown rows: the executed grasps' width, depth and tilt, all rounds and by outcome."""
+    lines = [
+        "| rounds | n | width (mm) | depth (mm) | tilt from straight down (deg) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    groups = {
+        "all with a grasp": lambda r: True,
+        "collision before the close": lambda r: r.get("outcome") == "collision_before_close",
+        "success": lambda r: bool(r.get("success")),
+    }
+    for name, keep in groups.items():
+        rows = np.array([r["grasp"] for r in rounds if r.get("grasp") and keep(r)], dtype=float).reshape(-1, 17)
+        if not len(rows):
+            lines.append(f"| {name} | 0 | | | |")
+            continue
+        approach_z = rows[:, ROTATION][:, 6]  # R[2][0]: the approach axis's world z
+        tilt = np.degrees(np.arccos(np.clip(-approach_z, -1.0, 1.0)))
+        lines.append(
+            f"| {name} | {len(rows)} | {1000 * rows[:, WIDTH].mean():.1f} | {1000 * rows[:, DEPTH].mean():.1f} "
+            f"| {tilt.mean():.1f} |"
+        )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", type=Path, nargs="+", help="fgc-sim-eval output folders")
+    parser.add_argument("--executed", action="store_true", help="also the executed rows' width, depth and tilt")
     args = parser.parse_args(argv)
     open_margin = ExecutorConfig().open_margin
     print(f"`python diagnostics/diag_pushes.py {' '.join(sys.argv[1:] if argv is None else argv)}`\n")
@@ -86,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             hits = [classify(r, open_margin) for r in rounds if r.get("contact")]
             unrecorded = sum(r.get("outcome") == "collision_before_close" and not r.get("contact") for r in rounds)
             print(f"### {run} · {label}: {len(hits)} aborting contacts ({unrecorded} aborts without one)\n")
+            if args.executed:
+                print("\n".join(executed_table(rounds)) + "\n")
             if not hits:
                 continue
             print(

@@ -13,7 +13,7 @@ from fgc_sim.grasp.collision import gripper_hits_points
 from fgc_sim.grasp.contacts import grasp_contacts
 from fgc_sim.grasp.fcm import MU_LEVELS, force_closure_score, friction_angles, min_friction
 from fgc_sim.grasp.gripper import DEFAULT_GRIPPER, GripperGeometry
-from fgc_sim.grasp.hpm import gravity_distance
+from fgc_sim.grasp.hpm import HPM_WEIGHTS, gravity_distance
 from fgc_sim.grasp.labels import (
     LabelParams,
     compute_object_labels,
@@ -241,6 +241,23 @@ def test_hpm_is_the_weighted_sum_renormalised(capsule_labels):
     expected = 0.01 + 0.99 * (raw - raw.min()) / (raw.max() - raw.min())
     np.testing.assert_allclose(lab.hpm[v], expected, atol=2e-3)  # terms are stored at float16
     assert np.corrcoef(lab.hpm[v], lab.fcm[v])[0, 1] > 0.8
+
+
+def test_hpm_with_other_weights_leaves_terms_out_and_keeps_the_default(capsule_labels):
+    _, lab = capsule_labels
+    v = lab.valid
+    np.testing.assert_allclose(lab.hpm_with_weights(HPM_WEIGHTS)[v], lab.hpm[v], atol=2e-3)
+    assert np.all(lab.hpm_with_weights((0.7, 0.0, 0.05, 0.0))[~v] == -1)
+    # Force closure alone: min-max of S_t, so the same order as FCM within the object.
+    t_only = lab.hpm_with_weights((0.7, 0.0, 0.0, 0.0))[v]
+    fcm = lab.fcm[v]
+    np.testing.assert_allclose(t_only, 0.01 + 0.99 * (fcm - fcm.min()) / (fcm.max() - fcm.min()), atol=1e-5)
+    # Clearance alone ranks by S_c, and leaving it out of HPM changes the labels.
+    order = np.argsort(lab.s_c[v], kind="stable")
+    assert np.all(np.diff(lab.hpm_with_weights((0.0, 0.0, 0.0, 1.0))[v][order]) >= 0)
+    assert np.abs(lab.hpm_with_weights((0.7, 0.2, 0.05, 0.0))[v] - lab.hpm[v]).max() > 1e-3
+    with pytest.raises(ValueError, match="four finite numbers"):
+        lab.hpm_with_weights((0.7, 0.2, -0.05, 0.05))
 
 
 def test_sampling_is_deterministic_and_spaced():

@@ -600,6 +600,32 @@ def test_shard_label_cache_holds_the_dense_cleaned_tables_values(tiny_data: Path
         assert torch.equal(prep.widths.dense(), dense.widths.half())
 
 
+def test_executed_gripper_turns_only_positives_the_rg2_meets_into_negatives(tiny_data: Path):
+    """``--executed-gripper``: the targets lose exactly the grasps the RG2 meets something with."""
+    import numpy as np
+
+    from fgc_sim.grasp.executed_collisions import executed_gripper_collisions
+    from fgc_sim.training.data import ShardViews
+
+    plain = ShardViews(tiny_data, "train", "fcm", 1024)
+    executed = ShardViews(tiny_data, "train", "fcm", 1024, executed_gripper=True)
+    removed = 0
+    for k in range(len(plain.shards)):
+        before, after = plain.prepared_world(k).scores.dense(), executed.prepared_world(k).scores.dense()
+        changed = before != after
+        assert bool((after[changed] == 0).all()) and bool((before[changed] > 0).all())
+        removed += int(changed.sum())
+        shard = plain._shard(k)
+        labels = [plain._object_labels(str(s)) for s in shard["objects"]]
+        grids = [
+            np.unpackbits(shard[f"collision_{j}"])[: lab.fcm.size].reshape(lab.fcm.shape).astype(bool)
+            for j, lab in enumerate(labels)
+        ]
+        hits = executed_gripper_collisions(labels, list(shard["object_poses"]), grids)
+        assert int(changed.sum()) <= sum(int(h.sum()) for h in hits)  # cleaning may already zero a few
+    assert removed > 0
+
+
 def test_a_scene_without_objects_keeps_empty_label_tables(tiny_data: Path, tmp_path: Path):
     """Every object fell off the table: the shard still gives samples (no grasp labels), not an error."""
     import shutil

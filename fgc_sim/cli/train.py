@@ -62,6 +62,8 @@ FLAG_HELP: dict[str, str] = {
     "seed_sa1_skip": "give each seed its own SA1 feature (a skip into FP2) besides the 10 cm SA2 context",
     "input_normals": "give each input point its estimated surface normal (backbone input; rotated into each crop)",
     "wide_head": "cpu preset: a wider RD-head (32 points per crop, crop and operation MLPs 128-128)",
+    "executed_gripper": "grasps the simulated RG2 (opened to width + 2 cm, driven in from its standoff) meets "
+    "another object or its own with are not positives",
     "compile": "torch.compile the dense layers (falls back to eager where compiling fails)",
     "snapshot_every": "also write snapshots/step_NNNNNNN.pt every this many steps, for learning curves (0: off)",
 }

@@ -146,6 +146,20 @@ class ObjectLabels:
             raise ValueError(f"unknown metric {metric!r}; expected 'fcm', 'hpm' or 'mu'")
         return getattr(self, metric)
 
+    def hpm_with_weights(self, weights: tuple[float, float, float, float]) -> np.ndarray:
+        """HPM under other term weights (lambda_t, lambda_f, lambda_g, lambda_c), from the stored terms.
+
+        Why: asking which term of HPM changes which grasps a label prefers needs the label
+        with one term left out or alone, without relabelling the mesh. The stored terms are
+        float16, so at the default weights this equals ``hpm`` up to that rounding; the
+        per-object min-max and the floor are those of the labels.
+        """
+        if len(weights) != 4 or not all(np.isfinite(w) and w >= 0 for w in weights):
+            raise ValueError(f"HPM weights must be four finite numbers >= 0, got {weights!r}")
+        return hybrid_score(
+            self.fcm, self.s_f1, self.s_f2, self.s_g, self.s_c, self.valid, weights, self.params.hpm_floor
+        )
+
     def graspnet_dict(self) -> dict[str, np.ndarray]:
         """Arrays under GraspNet-1Billion's ``{obj}_labels.npz`` names, plus ours."""
         return {

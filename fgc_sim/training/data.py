@@ -82,6 +82,7 @@ class ShardViews:
         augment: bool = False,
         depth_noise: bool = False,
         normals: bool = False,
+        executed_gripper: bool = False,
     ):
         if metric not in ("fcm", "hpm"):
             raise ValueError(f"metric must be 'fcm' or 'hpm', not {metric!r}")
@@ -106,6 +107,7 @@ class ShardViews:
         self.augment = augment
         self.depth_noise = depth_noise
         self.normals = normals
+        self.executed_gripper = executed_gripper
         first = read_shard(self.shards[0])
         self.views_per_shard = int(first["points"].shape[0])
         self._labels: dict[str, ObjectLabels] = {}
@@ -135,11 +137,13 @@ class ShardViews:
         """Shard ``k``'s labels in the world frame, scene collisions applied (computed once)."""
         if k not in self._prepared:
             shard = self._shard(k)
+            specs = [str(spec) for spec in shard["objects"]]
+            masks = self._collision_masks(shard, specs)
             objects = []
-            for j, spec in enumerate(shard["objects"]):
-                labels = self._object_labels(str(spec))
+            for j, spec in enumerate(specs):
+                labels = self._object_labels(spec)
                 grid = labels.fcm.shape
-                coll = np.unpackbits(shard[f"collision_{j}"])[: int(np.prod(grid))].reshape(grid).astype(bool)
+                coll = np.unpackbits(masks[j])[: int(np.prod(grid))].reshape(grid).astype(bool)
                 objects.append(object_labels_to_camera(labels, shard["object_poses"][j], self.metric, collision=coll))
             index = torch.zeros(0, dtype=torch.long)  # replaced per view
             prep = prepare_labels(CloudLabels(index, objects))
@@ -147,13 +151,23 @@ class ShardViews:
             # tables and the scene's packed collision bits (nets.scene_tables); a scene without
             # objects keeps prepare_labels' empty ones.
             fields = {f: getattr(prep, f) for f in prep.__dataclass_fields__}
-            specs = [str(spec) for spec in shard["objects"]]
             if specs:
-                masks = [shard[f"collision_{j}"] for j in range(len(specs))]
                 fields["scores"] = SceneTable([self._object_tables(s)[0] for s in specs], masks)
                 fields["widths"] = SceneTable([self._object_tables(s)[1] for s in specs])
             self._prepared[k] = PreparedLabels(**fields)
         return self._prepared[k]
+
+    def _collision_masks(self, shard: dict, specs: list[str]) -> list[np.ndarray]:
+        """The shard's bit-packed scene collision masks; with ``executed_gripper``, OR the grasps
+        the simulated RG2 meets something with (``fgc_sim.grasp.executed_collisions``)."""
+        masks = [np.asarray(shard[f"collision_{j}"], dtype=np.uint8) for j in range(len(specs))]
+        if not self.executed_gripper or not specs:
+            return masks
+        from fgc_sim.grasp.executed_collisions import cached_executed_gripper_collisions
+
+        labels = [self._object_labels(s) for s in specs]
+        hits = cached_executed_gripper_collisions(labels, list(shard["object_poses"]), masks)
+        return [m | h for m, h in zip(masks, hits)]
 
     def _object_tables(self, spec: str) -> tuple[torch.Tensor, torch.Tensor]:
         """An object's score table cleaned as ``prepare_labels`` cleans it (all but the scene's

@@ -91,6 +91,7 @@ def render_card(
         f"| BatchNorm statistics | {_batchnorm(summary)} |",
         f"| seed features | {_seed_features(tc)} |",
         f"| input per point | {_input_channels(tc)} |",
+        f"| positives | {_positives(tc)} |",
         f"| training crop frame, RD-head | {_crop_and_head(tc)} |",
         f"| wall time | {summary['wall_seconds'] / 60:.1f} min on {summary['device']} |",
         f"| final epoch loss | {summary['final_loss']:.4f} |",
@@ -155,6 +156,15 @@ def _input_channels(tc: dict[str, Any]) -> str:
     if tc.get("input_normals"):
         return "xyz and the cloud's estimated normal, also rotated into each crop (`--input-normals`)"
     return "xyz (both papers')"
+
+
+def _positives(tc: dict[str, Any]) -> str:
+    if tc.get("executed_gripper"):
+        return (
+            "label grasps free under the label gripper and under the simulated RG2 as the executor moves it "
+            "(`--executed-gripper`)"
+        )
+    return "label grasps free under the label gripper (graspnetAPI's)"
 
 
 def _matching(tc: dict[str, Any]) -> str:

@@ -128,6 +128,11 @@ class TrainConfig:
     #: operation MLP 128-128) instead of the preset's 16 / 128 / 64-64. Why: on the 16-view
     #: memorisation set the narrow head is what limits the fit (docs/experiments/memorisation.md).
     wide_head: bool = False
+    #: Grasps the simulated RG2, opened and driven in as the executor does, meets something with
+    #: (another object, or its own beside the pads) are not positives (``fgc_sim.grasp.executed_collisions``).
+    #: Why: the label gripper is graspnetAPI's thinner, shorter one, and 12-16 % of the labels' top
+    #: grasps per training scene push a neighbour with the real hand (docs/experiments/executed-gripper.md).
+    executed_gripper: bool = False
     #: ``torch.compile`` the dense layers (``GraspNetwork.compile_dense``); eager when compiling fails.
     compile: bool = False
     #: Also write ``snapshots/step_NNNNNNN.pt`` every this many steps (0: off): policy-loadable
@@ -263,6 +268,7 @@ def training_views(cfg: TrainConfig, net_cfg: NetConfig) -> ShardViews:
         augment=cfg.augment,
         depth_noise=cfg.depth_noise,
         normals=net_cfg.input_normals,
+        executed_gripper=cfg.executed_gripper,
     )
 
 
