@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -11,7 +12,12 @@ import trimesh
 
 from fgc_sim.paths import cache_dir
 from fgc_sim.sim.objects import CLUTTER_SCENES, SINGLE_OBJECT_IDS, STANDINS, load_object, load_standin
-from fgc_sim.sim.objects.decompose import DecompositionParams, convex_decomposition, decomposition_key
+from fgc_sim.sim.objects.decompose import (
+    DecompositionParams,
+    convex_decomposition,
+    decomposition_key,
+    rounded_decomposition_key,
+)
 from fgc_sim.sim.objects.standins import standin_mesh
 
 CHEAP = DecompositionParams(threshold=0.2, max_convex_hull=4, preprocess_resolution=20, mcts_iterations=20)
@@ -33,6 +39,25 @@ def test_standin_is_watertight_sized_and_deterministic(object_id: int):
     assert np.array_equal(mesh.vertices, again.vertices) and np.array_equal(mesh.faces, again.faces)
 
 
+def test_a_mesh_moved_by_float_round_off_finds_its_committed_parts():
+    """Another CPU's float kernels move a procedural mesh's last bits (AVX-512: up to 1.4e-17 m);
+    the committed parts must still be found (by the manifest's rounded key), not recomputed."""
+    from fgc_sim.paths import assets_dir
+
+    committed = assets_dir() / "objects" / "standins"
+    mesh = standin_mesh(39)
+    exact, key = convex_decomposition(mesh, DecompositionParams(), search_dirs=(committed,))
+    moved = mesh.copy()
+    moved.vertices = np.nextafter(moved.vertices, np.inf)  # one ulp up
+    assert decomposition_key(moved, DecompositionParams()) != key
+    assert rounded_decomposition_key(moved, DecompositionParams()) == rounded_decomposition_key(
+        mesh, DecompositionParams()
+    )
+    parts, found = convex_decomposition(moved, DecompositionParams(), search_dirs=(committed,))
+    assert found == key
+    assert all(np.array_equal(a, b) for a, b in zip(parts.vertices, exact.vertices))
+
+
 def test_standins_use_committed_decompositions_not_coacd():
     """A cold machine must not run CoACD for the stand-ins: parts come from assets/.
 
@@ -42,11 +67,16 @@ def test_standins_use_committed_decompositions_not_coacd():
     from fgc_sim.paths import assets_dir
 
     committed = assets_dir() / "objects" / "standins"
-    missing = [
-        i
-        for i in sorted(STANDINS)
-        if not (committed / f"{decomposition_key(standin_mesh(i), DecompositionParams())}.npz").is_file()
-    ]
+    manifest = json.loads((committed / "manifest.json").read_text())["objects"]
+    by_rounded = {e["rounded_key"]: e["key"] for e in manifest.values()}
+
+    def committed_file(mesh: trimesh.Trimesh) -> Path:
+        exact = committed / f"{decomposition_key(mesh, DecompositionParams())}.npz"
+        if exact.is_file():
+            return exact
+        return committed / f"{by_rounded.get(rounded_decomposition_key(mesh, DecompositionParams()), 'none')}.npz"
+
+    missing = [i for i in sorted(STANDINS) if not committed_file(standin_mesh(i)).is_file()]
     assert not missing, (
         f"stand-ins {missing}: parts missing from {committed}; run python -m fgc_sim.sim.objects.generate_assets"
     )

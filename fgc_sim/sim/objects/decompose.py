@@ -47,6 +47,12 @@ class ConvexParts:
         return [trimesh.Trimesh(v, f, process=False) for v, f in zip(self.vertices, self.faces)]
 
 
+#: Decimals (metres) of the vertices in ``rounded_decomposition_key``: a nanometre.
+KEY_DECIMALS = 9
+#: A committed parts folder's index of ``rounded_decomposition_key`` -> file key (``generate_assets``).
+MANIFEST = "manifest.json"
+
+
 def decomposition_key(mesh: trimesh.Trimesh, params: DecompositionParams) -> str:
     return content_hash(
         np.asarray(mesh.vertices, np.float64),
@@ -54,6 +60,38 @@ def decomposition_key(mesh: trimesh.Trimesh, params: DecompositionParams) -> str
         asdict(params),
         f"coacd-v{DECOMPOSITION_VERSION}",
     )
+
+
+def rounded_decomposition_key(mesh: trimesh.Trimesh, params: DecompositionParams) -> str:
+    """The key of the mesh with its vertices rounded to a nanometre.
+
+    Why: a procedural mesh built with numpy's trigonometry differs in the last bits between
+    CPUs (numpy dispatches SIMD kernels by CPU: on AVX-512 machines three stand-ins' vertices
+    moved by up to 1.4e-17 m), so its exact key misses the committed parts there and CoACD ran
+    afresh. Rounding removes such round-off (a vertex within that distance of a rounding
+    boundary still flips it: about 3e-8 per coordinate).
+    """
+    return content_hash(
+        np.round(np.asarray(mesh.vertices, np.float64), KEY_DECIMALS),
+        np.asarray(mesh.faces, np.int64),
+        asdict(params),
+        f"coacd-v{DECOMPOSITION_VERSION}-rounded",
+    )
+
+
+def _committed_by_rounded_key(folder: Path, mesh: trimesh.Trimesh, params: DecompositionParams) -> str | None:
+    """The file key ``folder``'s manifest records for this mesh up to round-off, or None."""
+    import json
+
+    path = Path(folder) / MANIFEST
+    if not path.is_file():
+        return None
+    objects = json.loads(path.read_text()).get("objects", {})
+    wanted = rounded_decomposition_key(mesh, params)
+    for entry in objects.values():
+        if entry.get("rounded_key") == wanted:
+            return str(entry["key"])
+    return None
 
 
 def _pack(parts: ConvexParts) -> dict[str, np.ndarray]:
@@ -100,14 +138,20 @@ def convex_decomposition(
 ) -> tuple[ConvexParts, str]:
     """Return the mesh's convex parts and their cache key.
 
-    Looks in ``search_dirs`` (committed, generated assets) first, then the user cache,
-    and only then runs CoACD; a fresh result is written atomically to the cache.
+    Looks in ``search_dirs`` (committed, generated assets) first, by the exact key and then by
+    the rounded key their manifest records, then the user cache, and only then runs CoACD; a
+    fresh result is written atomically to the cache.
     """
     key = decomposition_key(mesh, params)
     for folder in search_dirs:
         data = load_npz(Path(folder) / f"{key}.npz")
         if data is not None:
             return _unpack(data), key
+    for folder in search_dirs:  # the same mesh up to round-off (another CPU's float kernels)
+        committed = _committed_by_rounded_key(Path(folder), mesh, params)
+        data = None if committed is None else load_npz(Path(folder) / f"{committed}.npz")
+        if committed is not None and data is not None:
+            return _unpack(data), committed
     entry = cache_path("coacd", key)
     data = load_npz(entry)
     if data is not None:

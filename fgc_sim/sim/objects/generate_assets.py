@@ -2,9 +2,10 @@
 
 Caches do not survive a move to a new machine, and CoACD takes seconds to minutes per
 object, so the stand-ins' parts are committed under ``assets/objects/standins/`` as
-``<cache key>.npz`` plus a ``manifest.json`` that records the generator versions. The
-key covers the mesh bytes, the CoACD parameters and both version numbers, so a changed
-recipe simply misses and is decomposed afresh.
+``<cache key>.npz`` plus a ``manifest.json`` that records the generator versions and each
+object's key with vertices rounded to a nanometre (found on a CPU whose float kernels move
+the last bits). The key covers the mesh bytes, the CoACD parameters and both version
+numbers, so a changed recipe simply misses and is decomposed afresh.
 
     python -m fgc_sim.sim.objects.generate_assets
 """
@@ -19,7 +20,13 @@ from tqdm import tqdm
 
 from fgc_sim.cache import atomic_write
 from fgc_sim.paths import assets_dir
-from fgc_sim.sim.objects.decompose import DECOMPOSITION_VERSION, DecompositionParams, convex_decomposition, save_parts
+from fgc_sim.sim.objects.decompose import (
+    DECOMPOSITION_VERSION,
+    DecompositionParams,
+    convex_decomposition,
+    rounded_decomposition_key,
+    save_parts,
+)
 from fgc_sim.sim.objects.standins import STANDIN_VERSION, STANDINS, standin_mesh
 
 
@@ -43,6 +50,7 @@ def main() -> None:
         manifest["objects"][str(object_id)] = {
             "name": STANDINS[object_id].name,
             "key": key,
+            "rounded_key": rounded_decomposition_key(mesh, params),
             "parts": len(parts),
             "seconds": round(time.perf_counter() - t0, 2),
         }
