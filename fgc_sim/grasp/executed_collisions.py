@@ -4,7 +4,7 @@ The labels' collision test is graspnetAPI's evaluation gripper (``fgc_sim.grasp.
 10 mm fingers closed to the contacts' width, 2 cm of finger behind the grasp centre). The
 executor drives the simulated RG2 instead (``fgc_sim.policies.gripper_check.RG2``): opened to
 width + 2 cm, 15 mm fingers 83 mm long with the housing behind them, straight in from a 10 cm
-standoff. In the training scenes of ``data/sim-real`` 12-16 % of the labels' top grasps per
+standoff. In the training scenes of ``data/sim-real`` 12-18 % of the labels' top grasps per
 scene meet another object that way (``diagnostics/diag_hpm_terms.py``), and the networks' pile
 failures are mostly a finger's outer side on a neighbour on the way in
 (``diagnostics/diag_pushes.py``). This module finds those grasps, so that training can stop

@@ -130,7 +130,7 @@ class TrainConfig:
     wide_head: bool = False
     #: Grasps the simulated RG2, opened and driven in as the executor does, meets something with
     #: (another object, or its own beside the pads) are not positives (``fgc_sim.grasp.executed_collisions``).
-    #: Why: the label gripper is graspnetAPI's thinner, shorter one, and 12-16 % of the labels' top
+    #: Why: the label gripper is graspnetAPI's thinner, shorter one, and 12-18 % of the labels' top
     #: grasps per training scene push a neighbour with the real hand (docs/experiments/executed-gripper.md).
     executed_gripper: bool = False
     #: ``torch.compile`` the dense layers (``GraspNetwork.compile_dense``); eager when compiling fails.
