@@ -42,9 +42,8 @@ from fgc_sim.cache import atomic_write  # noqa: E402
 from fgc_sim.data.generate import read_shard, shard_path  # noqa: E402
 from fgc_sim.evaluation.ap import dataset_label_params, shard_labels  # noqa: E402
 from fgc_sim.evaluation.paired import paired_bootstrap_ci  # noqa: E402
+from fgc_sim.grasp.executed_collisions import WorldGrasps, rg2_contacts, world_grasps, world_surfaces  # noqa: E402
 from fgc_sim.grasp.hpm import HPM_WEIGHTS  # noqa: E402
-from fgc_sim.grasp.views import grasp_rotations  # noqa: E402
-from fgc_sim.policies.gripper_check import points_in_gripper  # noqa: E402
 
 LT, LF, LG, LC = HPM_WEIGHTS
 #: Ranking name -> HPM weights (lambda_t, lambda_f, lambda_g, lambda_c); None: the FCM label itself.
@@ -64,27 +63,11 @@ SHARES = ("neighbour_swept", "neighbour_at_pose", "own_object_rg2")
 
 def scene_candidates(scene: Any) -> dict[str, np.ndarray]:
     """The scene's positive training targets: object, flat index, world rotation, centre, width, depth."""
-    objs, rot_cache = [], {}
+    per_object = []
     for k, (lab, pose, coll) in enumerate(zip(scene.objects, scene.poses, scene.collisions)):
-        keep = lab.valid & ~coll
-        idx = np.flatnonzero(keep)
-        p_i, v_i, a_i, d_i = np.unravel_index(idx, keep.shape)
-        key = (lab.params.n_views, lab.params.n_angles)
-        if key not in rot_cache:
-            rot_cache[key] = grasp_rotations(lab.params.n_views, lab.angles)
-        rot = pose[:3, :3] @ rot_cache[key][v_i, a_i]
-        centre = lab.points[p_i].astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
-        objs.append(
-            {
-                "object": np.full(len(idx), k),
-                "index": idx,
-                "rotation": rot,
-                "centre": centre,
-                "width": lab.width.reshape(-1)[idx].astype(np.float64),
-                "depth": lab.depths[d_i],
-            }
-        )
-    return {name: np.concatenate([o[name] for o in objs]) for name in objs[0]}
+        g = world_grasps(lab, pose, lab.valid & ~coll)
+        per_object.append({"object": np.full(len(g.index), k), **vars(g)})
+    return {name: np.concatenate([o[name] for o in per_object]) for name in per_object[0]}
 
 
 def ranking_scores(scene: Any, cand: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -100,38 +83,26 @@ def ranking_scores(scene: Any, cand: dict[str, np.ndarray]) -> dict[str, np.ndar
     return out
 
 
-def measure(scene: Any, cand: dict[str, np.ndarray], picks: np.ndarray) -> dict[str, float]:
-    """Means over the picked candidates of every measure (shares as %)."""
-    world = [
-        lab.surface_points.astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
-        for lab, pose in zip(scene.objects, scene.poses)
-    ]
-    swept = np.zeros(len(picks), bool)
-    at_pose = np.zeros(len(picks), bool)
-    own = np.zeros(len(picks), bool)
+def measure(world: list[np.ndarray], cand: dict[str, np.ndarray], picks: np.ndarray) -> dict[str, float]:
+    """Means over the picked candidates of every measure (shares as %); ``world``: the objects' surfaces."""
+    grasps = WorldGrasps(*(cand[f][picks] for f in ("index", "rotation", "centre", "width", "depth")))
+    aimed = cand["object"][picks]
+    hits = rg2_contacts(world, aimed, grasps)
     gap = np.full(len(picks), np.inf)
-    for k in range(len(scene.objects)):
-        sel = np.flatnonzero(cand["object"][picks] == k)
-        if not len(sel):
-            continue
-        g = picks[sel]
-        args = (cand["rotation"][g], cand["centre"][g], cand["width"][g], cand["depth"][g])
-        others = [world[j] for j in range(len(world)) if j != k]
-        if others:
+    for k in range(len(world)):
+        sel = np.flatnonzero(aimed == k)
+        others = [w for j, w in enumerate(world) if j != k]
+        if len(sel) and others:
             pts = np.concatenate(others)
-            swept[sel] = points_in_gripper(pts, *args, swept=True, safety=0.0)
-            at_pose[sel] = points_in_gripper(pts, *args, swept=False, safety=0.0)
-            gap[sel] = np.min(np.linalg.norm(pts[None] - cand["centre"][g][:, None], axis=-1), axis=1)
-        own[sel] = points_in_gripper(world[k], *args, swept=True, safety=0.0)
-    approach = cand["rotation"][picks][:, :, 0]
-    tilt = np.degrees(np.arccos(np.clip(-approach[:, 2], -1.0, 1.0)))
+            gap[sel] = np.min(np.linalg.norm(pts[None] - grasps.centre[sel][:, None], axis=-1), axis=1)
+    tilt = np.degrees(np.arccos(np.clip(-grasps.rotation[:, 2, 0], -1.0, 1.0)))
     finite = np.isfinite(gap)
     return {
-        "neighbour_swept": 100.0 * swept.mean(),
-        "neighbour_at_pose": 100.0 * at_pose.mean(),
-        "own_object_rg2": 100.0 * own.mean(),
-        "width_mm": 1000.0 * float(cand["width"][picks].mean()),
-        "depth_mm": 1000.0 * float(cand["depth"][picks].mean()),
+        "neighbour_swept": 100.0 * hits["neighbour_swept"].mean(),
+        "neighbour_at_pose": 100.0 * hits["neighbour_at_pose"].mean(),
+        "own_object_rg2": 100.0 * hits["aimed_object"].mean(),
+        "width_mm": 1000.0 * float(grasps.width.mean()),
+        "depth_mm": 1000.0 * float(grasps.depth.mean()),
         "tilt_deg": float(tilt.mean()),
         "gap_mm": 1000.0 * float(gap[finite].mean()) if finite.any() else float("nan"),
     }
@@ -141,6 +112,7 @@ def scene_rows(scene: Any, top: int, max_tilts: list[float], rng: np.random.Gene
     """Per ``--max-tilt``: each ranking's measures on its top grasps of this scene (None: no candidate)."""
     cand = scene_candidates(scene)
     scores = ranking_scores(scene, cand)
+    world = world_surfaces(scene.objects, scene.poses)
     shuffle = rng.permutation(len(cand["index"]))
     tilt = np.degrees(np.arccos(np.clip(-cand["rotation"][:, 2, 0], -1.0, 1.0)))
     out: dict[float, dict[str, Any]] = {}
@@ -152,7 +124,7 @@ def scene_rows(scene: Any, top: int, max_tilts: list[float], rng: np.random.Gene
         row = {}
         for name, s in scores.items():
             picks = pool[np.argsort(-s[pool], kind="stable")[:top]]
-            row[name] = measure(scene, cand, picks)
+            row[name] = measure(world, cand, picks)
         out[max_tilt] = row
     return out
 

@@ -31,32 +31,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from fgc_sim.cache import atomic_write  # noqa: E402
 from fgc_sim.data.generate import read_shard, shard_path  # noqa: E402
 from fgc_sim.evaluation.ap import dataset_label_params, shard_labels, view_observation  # noqa: E402
+from fgc_sim.grasp.executed_collisions import WorldGrasps, rg2_contacts, world_surfaces  # noqa: E402
 from fgc_sim.grasp.grasp_row import DEPTH, ROTATION, TRANSLATION, WIDTH  # noqa: E402
-from fgc_sim.policies.gripper_check import points_in_gripper  # noqa: E402
 
 
 def row_contacts(rows: np.ndarray, world: list[np.ndarray]) -> dict[str, np.ndarray]:
-    """Per row (n,): meets a neighbour swept / at the pose, meets the aimed object beside the pads."""
+    """Per row (n,): meets a neighbour swept / at the pose, meets the aimed object (the nearest) beside the pads."""
     n = len(rows)
-    out = {k: np.zeros(n, bool) for k in ("neighbour_swept", "neighbour_at_pose", "aimed_object")}
+    grasps = WorldGrasps(
+        np.arange(n), rows[:, ROTATION].reshape(n, 3, 3), rows[:, TRANSLATION], rows[:, WIDTH], rows[:, DEPTH]
+    )
     if n == 0:
-        return out
-    rot = rows[:, ROTATION].reshape(n, 3, 3)
-    centre, width, depth = rows[:, TRANSLATION], rows[:, WIDTH], rows[:, DEPTH]
-    nearest = np.stack([np.min(np.linalg.norm(w[None] - centre[:, None], axis=-1), axis=1) for w in world], axis=1)
-    aimed = np.argmin(nearest, axis=1)
-    for k in range(len(world)):
-        sel = np.flatnonzero(aimed == k)
-        if not len(sel):
-            continue
-        args = (rot[sel], centre[sel], width[sel], depth[sel])
-        others = [w for j, w in enumerate(world) if j != k]
-        if others:
-            pts = np.concatenate(others)
-            out["neighbour_swept"][sel] = points_in_gripper(pts, *args, swept=True, safety=0.0)
-            out["neighbour_at_pose"][sel] = points_in_gripper(pts, *args, swept=False, safety=0.0)
-        out["aimed_object"][sel] = points_in_gripper(world[k], *args, swept=True, safety=0.0)
-    return out
+        return rg2_contacts(world, np.zeros(0, int), grasps)
+    nearest = np.stack([np.min(np.linalg.norm(w[None] - grasps.centre[:, None], axis=-1), axis=1) for w in world], 1)
+    return rg2_contacts(world, np.argmin(nearest, axis=1), grasps)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -95,9 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     for path in tqdm(paths, desc="scenes", unit="scene"):
         shard = read_shard(path)
         scene = shard_labels(shard, params)
-        world = [
-            lab.surface_points.astype(np.float64) @ p[:3, :3].T + p[:3, 3] for lab, p in zip(scene.objects, scene.poses)
-        ]
+        world = world_surfaces(scene.objects, scene.poses)
         for view in range(min(args.views_per_scene, len(shard["camera_poses"]))):
             if hasattr(policy, "reset"):
                 policy.reset(None, seed=views)  # the per-view seed fgc-sim-ap gives (its ordinal)

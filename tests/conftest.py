@@ -41,3 +41,14 @@ def cell_executor():
     scene.reset(OBSERVE_QPOS)
     scene.drop_objects(np.random.default_rng(0))
     return GraspExecutor(scene)
+
+
+@pytest.fixture(scope="module")
+def box_labels():
+    """Labels of a 5 x 6 x 10 cm box (16 grasp points, uncached): the scene-label and RG2 tests' object."""
+    import trimesh
+
+    from fgc_sim.grasp.labels import LabelParams, compute_object_labels
+
+    mesh = trimesh.creation.box((0.05, 0.06, 0.1))
+    return compute_object_labels(mesh, mesh.center_mass, LabelParams(max_points=16), name="box", cache=False)

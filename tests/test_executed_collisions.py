@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import trimesh
 
 from fgc_sim.grasp.executed_collisions import cached_executed_gripper_collisions, executed_gripper_collisions
-from fgc_sim.grasp.labels import LabelParams, compute_object_labels
 from fgc_sim.grasp.scene_labels import scene_collision_labels
 from fgc_sim.grasp.views import grasp_rotations
 from fgc_sim.policies.gripper_check import RG2, points_in_gripper
@@ -16,12 +14,6 @@ from fgc_sim.policies.gripper_check import RG2, points_in_gripper
 @pytest.fixture(autouse=True)
 def _cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FGC_SIM_CACHE", str(tmp_path / "cache"))
-
-
-@pytest.fixture(scope="module")
-def box_labels():
-    mesh = trimesh.creation.box((0.05, 0.06, 0.1))
-    return compute_object_labels(mesh, mesh.center_mass, LabelParams(max_points=16), name="box", cache=False)
 
 
 def _pose(t):

@@ -9,19 +9,12 @@ import pytest
 import trimesh
 
 from fgc_sim.cli.label import main as label_main
-from fgc_sim.grasp.labels import LabelParams, compute_object_labels
 from fgc_sim.grasp.scene_labels import grasp_rows, scene_collision_labels
 
 
 @pytest.fixture(autouse=True)
 def _cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FGC_SIM_CACHE", str(tmp_path / "cache"))
-
-
-@pytest.fixture(scope="module")
-def box_labels():
-    mesh = trimesh.creation.box((0.05, 0.06, 0.1))
-    return compute_object_labels(mesh, mesh.center_mass, LabelParams(max_points=16), name="box", cache=False)
 
 
 def _pose(t, yaw=0.0):

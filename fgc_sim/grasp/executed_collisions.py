@@ -14,7 +14,7 @@ calling them positive (``TrainConfig.executed_gripper``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -26,6 +26,61 @@ from fgc_sim.policies.gripper_check import RG2, RG2Geometry, points_in_gripper
 CACHE_KIND = "executed-collisions"
 #: Bump when the test below changes: old cache entries miss.
 FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class WorldGrasps:
+    """Some of an object's label grasps in the world frame: flat grid index, rotation, centre, width, depth."""
+
+    index: np.ndarray  # (n,) into the object's (Np, V, A, D) grid
+    rotation: np.ndarray  # (n, 3, 3), columns approach, closing, height
+    centre: np.ndarray  # (n, 3)
+    width: np.ndarray  # (n,)
+    depth: np.ndarray  # (n,)
+
+
+def world_grasps(labels: ObjectLabels, pose: np.ndarray, mask: np.ndarray) -> WorldGrasps:
+    """The grasps where ``mask`` (Np, V, A, D) is set, posed by the object-to-world ``pose``."""
+    pose = np.asarray(pose, dtype=np.float64)
+    idx = np.flatnonzero(mask)
+    p_i, v_i, a_i, d_i = np.unravel_index(idx, mask.shape)
+    return WorldGrasps(
+        index=idx,
+        rotation=pose[:3, :3] @ grasp_rotations(labels.params.n_views, labels.angles)[v_i, a_i],
+        centre=labels.points[p_i].astype(np.float64) @ pose[:3, :3].T + pose[:3, 3],
+        width=labels.width.reshape(-1)[idx].astype(np.float64),
+        depth=labels.depths[d_i],
+    )
+
+
+def world_surfaces(labels: Sequence[ObjectLabels], poses: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Each object's dense surface sample in the world frame."""
+    return [
+        lab.surface_points.astype(np.float64) @ np.asarray(p)[:3, :3].T + np.asarray(p)[:3, 3]
+        for lab, p in zip(labels, poses)
+    ]
+
+
+def rg2_contacts(
+    world: Sequence[np.ndarray], aimed: np.ndarray, grasps: WorldGrasps, geom: RG2Geometry = RG2
+) -> dict[str, np.ndarray]:
+    """Per grasp (n,): does the RG2, moved as the executor moves it (no safety margin), meet another
+    object's surface sample on the way in (``neighbour_swept``) or at the grasp (``neighbour_at_pose``),
+    or its aimed object ``aimed[i]`` (an index into ``world``) beside the pads (``aimed_object``)?"""
+    n = len(grasps.index)
+    out = {k: np.zeros(n, bool) for k in ("neighbour_swept", "neighbour_at_pose", "aimed_object")}
+    for k in range(len(world)):
+        sel = np.flatnonzero(aimed == k)
+        if not len(sel):
+            continue
+        args = (grasps.rotation[sel], grasps.centre[sel], grasps.width[sel], grasps.depth[sel], geom)
+        others = [w for j, w in enumerate(world) if j != k]
+        if others:
+            pts = np.concatenate(others)
+            out["neighbour_swept"][sel] = points_in_gripper(pts, *args, swept=True, safety=0.0)
+            out["neighbour_at_pose"][sel] = points_in_gripper(pts, *args, swept=False, safety=0.0)
+        out["aimed_object"][sel] = points_in_gripper(world[k], *args, swept=True, safety=0.0)
+    return out
 
 
 def executed_gripper_collisions(
@@ -44,21 +99,15 @@ def executed_gripper_collisions(
     """
     if not (len(labels) == len(poses) == len(collisions)):
         raise ValueError(f"got {len(labels)} label sets, {len(poses)} poses and {len(collisions)} collision masks")
-    poses = [np.asarray(p, dtype=np.float64) for p in poses]
-    world = [lab.surface_points.astype(np.float64) @ p[:3, :3].T + p[:3, 3] for lab, p in zip(labels, poses)]
+    world = world_surfaces(labels, poses)
     every_point = np.concatenate(world) if world else np.zeros((0, 3))
     out = []
     for lab, pose, coll in zip(labels, poses, collisions):
         hit = np.zeros(lab.fcm.shape, dtype=bool)
-        positive = lab.valid & ~np.asarray(coll, dtype=bool)
-        idx = np.flatnonzero(positive)
-        if len(idx):
-            p_i, v_i, a_i, d_i = np.unravel_index(idx, positive.shape)
-            rot = pose[:3, :3] @ grasp_rotations(lab.params.n_views, lab.angles)[v_i, a_i]
-            centre = lab.points[p_i].astype(np.float64) @ pose[:3, :3].T + pose[:3, 3]
-            width = lab.width.reshape(-1)[idx]
-            hit.reshape(-1)[idx] = points_in_gripper(
-                every_point, rot, centre, width, lab.depths[d_i], geom, swept=True, safety=0.0
+        g = world_grasps(lab, pose, lab.valid & ~np.asarray(coll, dtype=bool))
+        if len(g.index):
+            hit.reshape(-1)[g.index] = points_in_gripper(
+                every_point, g.rotation, g.centre, g.width, g.depth, geom, swept=True, safety=0.0
             )
         out.append(hit)
     return out
